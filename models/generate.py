@@ -251,7 +251,14 @@ _SET_MASK = {
 
 _VARIABLES_C_HEAD = r'''
 #include <math.h>
+#include <stdio.h>
 #include "framework.h"
+
+static inline int data_error(char *why, size_t n, const char *name, double value, const char *what)
+{
+    snprintf(why, n, "%s = %.17g: %s", name, value, what);
+    return 1;
+}
 
 static inline fmi2Status vr_error(ModelInstance *m, const char *fn, fmi2ValueReference vr, const char *want)
 {
@@ -305,16 +312,40 @@ _TYPE_INFO = {
 }
 
 
-def _bound_checks(v: Variable, fn: str, errf: str) -> list:
+def _bounds(v: Variable) -> list:
+    """``(C condition on `value` that holds inside the bound, message)`` for each declared bound."""
     out = []
     lit = c_real if v.type == "Real" else (lambda x: str(int(x)))
     if v.min is not None:
         op, txt = (">", f"must be > {v.min} (min, exclusive)") if v.min_exclusive else (">=", f"must be >= {v.min} (min)")
-        out.append(f"        if (!(value {op} {lit(v.min)})) return {errf}(m, \"{fn}\", \"{v.name}\", value, \"{txt}\");")
+        out.append((f"value {op} {lit(v.min)}", txt))
     if v.max is not None:
         op, txt = ("<", f"must be < {v.max} (max, exclusive)") if v.max_exclusive else ("<=", f"must be <= {v.max} (max)")
-        out.append(f"        if (!(value {op} {lit(v.max)})) return {errf}(m, \"{fn}\", \"{v.name}\", value, \"{txt}\");")
+        out.append((f"value {op} {lit(v.max)}", txt))
     return out
+
+
+def _bound_checks(v: Variable, fn: str, errf: str) -> list:
+    return [f"        if (!({cond})) return {errf}(m, \"{fn}\", \"{v.name}\", value, \"{txt}\");"
+            for cond, txt in _bounds(v)]
+
+
+def _data_checks(decl: Declaration) -> list:
+    """``cfg_check_data``: every declared variable of a ModelData as the setters check it."""
+    L = ["int cfg_check_data(const ModelData *d, char *why, size_t n)", "{", "    double value;"]
+    for v in decl.variables:
+        conds = ([("isfinite(value)", "not finite")] if v.type == "Real" else []) + _bounds(v)
+        if v.type == "Boolean":
+            conds = [("value == fmi2True || value == fmi2False", "a Boolean must be 0 or 1")]
+        if not conds:
+            continue
+        L.append(f"    value = (double){v.c_ref};")
+        for cond, txt in conds:
+            if v.type == "Boolean":
+                cond = cond.replace("value", f"{v.c_ref}")
+            L.append(f"    if (!({cond})) return data_error(why, n, \"{v.name}\", value, \"{txt}\");")
+    L += ["    (void)d; (void)value;", "    return 0;", "}", ""]
+    return L
 
 
 def gen_variables_c(decl: Declaration) -> str:
@@ -332,6 +363,7 @@ def gen_variables_c(decl: Declaration) -> str:
             val = "fmi2True" if v.start else "fmi2False"
         L.append(f"    {v.c_ref} = {val};")
     L += ["}", ""]
+    L += _data_checks(decl)
     # name lookup
     L += ["const char *cfg_variable_name(fmi2ValueReference vr, const char **type)", "{",
           "    switch (vr) {"]

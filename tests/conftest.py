@@ -48,6 +48,21 @@ def fmu_path(built_fmus):
     return get
 
 
+@pytest.fixture(scope="module")
+def hosts(fmu_path, tmp_path_factory):
+    """``hosts(block) -> fmi_host.RawFMU`` of that block's FMU, extracted once per test module
+    (its log cleared at each call)."""
+    import fmi_host
+    cache = {}
+
+    def get(block):
+        if block not in cache:
+            cache[block] = fmi_host.RawFMU(fmu_path(block), unzipdir=tmp_path_factory.mktemp(block))
+        cache[block].log.clear()
+        return cache[block]
+    return get
+
+
 @pytest.fixture(autouse=True)
 def _fmpy_logger_stays_valid():
     """After every test, point fmpy's process-global logger proxy at a live callback.

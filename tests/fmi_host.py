@@ -7,6 +7,7 @@ and records every message the FMU sends to the logger callback.
 from __future__ import annotations
 
 import ctypes
+import struct
 from ctypes import (CFUNCTYPE, POINTER, Structure, byref, c_char_p, c_double, c_int, c_size_t,
                     c_uint, c_void_p)
 from pathlib import Path
@@ -211,6 +212,49 @@ class RawFMU:
         s = c_void_p()
         st = self.fmi2DeSerializeFMUstate(c, data, len(data), byref(s))
         return st, s.value
+
+
+#: layout of a serialized FMU state (models/framework/fmi2_framework.c): header (magic, format
+#: version, data size, instantiation token), the instance's FMU-state tail, 64-bit FNV-1a checksum
+STATE_HEADER = struct.Struct("<IIQ64s")
+STATE_VERSION = 2
+#: InstanceState codes (models/framework/framework.h), the first field of the data
+INSTANCE_STATE = {"Instantiated": 1, "InitializationMode": 2, "StepComplete": 4, "StepFailed": 8,
+                  "Terminated": 16, "Error": 32, "Fatal": 64}
+
+
+def fnv1a64(data: bytes) -> int:
+    """64-bit FNV-1a hash (the serialized state's checksum), written independently of the C."""
+    h = 0xcbf29ce484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def forge_state(blob: bytes, *, data_patch=None, header=None) -> bytes:
+    """A serialized state with parts replaced and a *valid* checksum (what a host that knows the
+    format could hand over): ``data_patch = (offset, bytes)`` into the data,
+    ``header = dict(magic=, version=, size=, token=)`` fields of the header."""
+    hdr = dict(zip(("magic", "version", "size", "token"), STATE_HEADER.unpack_from(blob)))
+    hdr.update(header or {})
+    data = bytearray(blob[STATE_HEADER.size:-8])
+    if data_patch:
+        off, new = data_patch
+        data[off:off + len(new)] = new
+    body = STATE_HEADER.pack(hdr["magic"], hdr["version"], hdr["size"], hdr["token"]) + bytes(data)
+    return body + struct.pack("<Q", fnv1a64(body))
+
+
+def expect_error(host, status, *fragments, name="inst"):
+    """``status`` is fmi2Error and a logStatusError message names the instance and the fragments."""
+    assert status == ERROR, (status, host.log)
+    msgs = [m for (n, s, cat, m) in host.log if s == ERROR and cat == "logStatusError"]
+    assert msgs, f"fmi2Error without a logged message; log = {host.log}"
+    last = msgs[-1]
+    assert last.startswith(f"[{name}] "), last
+    for f in fragments:
+        assert f in last, f"{f!r} not in {last!r}"
+    host.log.clear()
 
 
 def capturing_callbacks(messages):

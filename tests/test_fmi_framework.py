@@ -17,6 +17,7 @@ import textwrap
 import pytest
 
 import fmi_host as H
+from fmi_host import expect_error
 from conftest import BUILDABLE, ROOT
 
 from models import declarations
@@ -25,30 +26,6 @@ VALGRIND = shutil.which("valgrind")
 #: built blocks with at least one Real input (tests that need one)
 WITH_INPUTS = [b for b in BUILDABLE
                if any(v.causality == "input" and v.type == "Real" for v in declarations.load(b).variables)]
-
-
-@pytest.fixture(scope="module")
-def hosts(fmu_path, tmp_path_factory):
-    cache = {}
-
-    def get(block):
-        if block not in cache:
-            cache[block] = H.RawFMU(fmu_path(block), unzipdir=tmp_path_factory.mktemp(block))
-        cache[block].log.clear()
-        return cache[block]
-    return get
-
-
-def expect_error(host, status, *fragments, name="inst"):
-    """``status`` is fmi2Error and a logStatusError message names the instance and the fragments."""
-    assert status == H.ERROR, (status, host.log)
-    msgs = [m for (n, s, cat, m) in host.log if s == H.ERROR and cat == "logStatusError"]
-    assert msgs, f"fmi2Error without a logged message; log = {host.log}"
-    last = msgs[-1]
-    assert last.startswith(f"[{name}] "), last
-    for f in fragments:
-        assert f in last, f"{f!r} not in {last!r}"
-    host.log.clear()
 
 
 def real_inputs(h):
@@ -479,6 +456,67 @@ def test_serialize_deserialize(hosts, block):
     h.fmi2FreeInstance(b)
 
 
+@pytest.mark.parametrize("block", BUILDABLE)
+def test_hostile_serialized_states_rejected(hosts, block):
+    """fmi2DeSerializeFMUstate refuses, with a message naming the reason, every byte vector that
+    is not a state this FMU wrote: corrupted anywhere (checksum), another format version, another
+    FMU's token, and forged vectors with a *valid* checksum whose content no instance can be in
+    (an instance state that does not exist, a non-finite time, a flag byte other than 0/1, a
+    declared variable outside its bounds). A valid state is restored bit for bit."""
+    import struct
+    h = hosts(block)
+    par = next(v.name for v in h.md.modelVariables if v.causality == "parameter" and v.type == "Real"
+               and v.variability == "fixed" and float(v.start) != 0.0)
+    vmin = h.var[par].min
+    a = h.instantiate("a")
+    # distinctive values, to find their bytes in the data whatever the struct layout
+    start, stop, pval = 0.123456789012345, 987.654321098765, float(h.var[par].start) * (1 + 2 ** -40)
+    assert h.set_real(a, [par], [pval]) == H.OK
+    assert h.fmi2SetupExperiment(a, 0, 0.0, start, 1, stop) == H.OK
+    _, s = h.get_state(a)
+    st, blob = h.serialize(a, s)
+    assert st == H.OK
+    h.free_state(a, s)
+    h.fmi2FreeInstance(a)
+    data = blob[H.STATE_HEADER.size:-8]
+    off = {name: data.index(struct.pack("<d", x)) for name, x in
+           (("startTime", start), ("stopTime", stop), ("par", pval))}
+    assert H.forge_state(blob) == blob                    # the checksum is FNV-1a as documented
+    b = h.instantiate("b")
+    cases = [
+        (blob[:100] + bytes([blob[100] ^ 1]) + blob[101:], "checksum mismatch"),
+        (blob[:-1] + bytes([blob[-1] ^ 0x80]), "checksum mismatch"),
+        (blob[:-1], "truncated"),
+        (blob + b"\0", "too long"),
+        (b"\0" * len(blob), "magic number"),
+        (H.forge_state(blob, header={"version": 1}), "format version 1, this FMU reads version 2"),
+        (H.forge_state(blob, header={"token": b"{00000000-0000-4000-8000-000000000000}"}),
+         "a state of another FMU or build"),
+        (H.forge_state(blob, data_patch=(0, struct.pack("<I", H.INSTANCE_STATE["Fatal"]))),
+         "instance state 64 is not one of the FMI 2.0 states"),
+        (H.forge_state(blob, data_patch=(0, struct.pack("<I", 3))), "instance state 3"),
+        (H.forge_state(blob, data_patch=(off["startTime"], struct.pack("<d", math.nan))), "not all finite"),
+        (H.forge_state(blob, data_patch=(off["stopTime"], struct.pack("<d", -1.0))),
+         "stopTime = -1 is before startTime"),
+        (H.forge_state(blob, data_patch=(off["stopTime"] + 8, b"\x02")), "neither 0 nor 1"),
+        (H.forge_state(blob, data_patch=(off["par"], struct.pack("<d", math.inf))), f"{par} = inf: not finite"),
+    ]
+    if vmin is not None:
+        below = float(vmin) - 1.0
+        cases.append((H.forge_state(blob, data_patch=(off["par"], struct.pack("<d", below))),
+                      f"{par} = {below:.17g}: must be >"))
+    for bad, why in cases:
+        expect_error(h, h.deserialize(b, bad)[0], "fmi2DeSerializeFMUstate", why, name="b")
+        assert h.fmi2Reset(b) == H.OK
+    st, s2 = h.deserialize(b, blob)
+    assert st == H.OK
+    assert h.fmi2SetFMUstate(b, s2) == H.OK
+    st, blob2 = h.serialize(b, s2)
+    assert st == H.OK and blob2 == blob
+    h.free_state(b, s2)
+    h.fmi2FreeInstance(b)
+
+
 def test_state_of_another_fmu_rejected(hosts):
     others = [b for b in BUILDABLE if b != "Controller"]
     if not others:
@@ -665,7 +703,15 @@ def test_error_state_recovery_by_set_fmu_state(hosts, block):
     _, s = h.get_state(c)
     expect_error(h, h.fmi2DoStep(c, t + 1.0, 1e-3, 0), "fmi2DoStep")
     expect_error(h, h.fmi2DoStep(c, t, 1e-3, 0), "not allowed in state Error")
-    expect_error(h, h.get_state(c)[0], "fmi2GetFMUstate", "state Error")
+    # the call table allows saving (and serializing) a state in Error, "for debugging only":
+    # restoring it restores the Error state
+    st, e = h.get_state(c)
+    assert st == H.OK and e
+    st, blob = h.serialize(c, e)
+    assert st == H.OK and blob
+    assert h.fmi2SetFMUstate(c, e) == H.OK
+    expect_error(h, h.fmi2DoStep(c, t, 1e-3, 0), "not allowed in state Error")
+    assert h.free_state(c, e)[0] == H.OK
     assert h.fmi2SetFMUstate(c, s) == H.OK
     assert h.get_all(c)[1] == ref
     assert h.fmi2DoStep(c, t, 1e-3, 0) == H.OK

@@ -7,9 +7,10 @@
  * State machine: every API function has a mask of the instance states it may be called in
  * (FMI 2.0 sec. 4.2.4, as in the Modelica Reference-FMUs). A call outside its mask, or any call
  * that ends with fmi2Error, logs a message naming the function and the state and puts the
- * instance into STATE_ERROR, where only getters, status queries, fmi2SetFMUstate (restore a state
- * saved earlier, FMI 2.0 sec. 2.1.3), fmi2FreeFMUstate, fmi2SetDebugLogging, fmi2Reset and
- * fmi2FreeInstance are accepted.
+ * instance into STATE_ERROR, where the table accepts the getters, the six FMU-state functions
+ * (restore a state saved earlier, FMI 2.0 sec. 2.1.3), fmi2GetDirectionalDerivative,
+ * fmi2GetRealOutputDerivatives, fmi2SetDebugLogging, fmi2Reset and fmi2FreeInstance (not the
+ * fmi2GetXXXStatus functions).
  *
  * Logging: messages go to the host's logger with the category name; the text starts with
  * "[instanceName] function: ". Errors (logStatusError) are always passed to the logger, so every
@@ -32,11 +33,14 @@
 
 #define ALL_STATES (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | \
                     STATE_STEP_FAILED | STATE_TERMINATED | STATE_ERROR)
-#define NOT_ERROR (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | \
-                   STATE_STEP_FAILED | STATE_TERMINATED)
 
+/* The FMI 2.0 call table of the Co-Simulation slave (FMI 2.0.4 sec. 4.2.4), column by column:
+ * Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error. (stepInProgress
+ * and stepCanceled never occur: steps are synchronous; fatal is never entered: no call returns
+ * fmi2Fatal.) Table cells with a footnote ("1"/"3"/"6": only some variables; "7"/"8": values for
+ * debugging only) are allowed here; the variable conditions are in the generated setters. */
 #define MASK_SetDebugLogging ALL_STATES
-#define MASK_FreeInstance (ALL_STATES | STATE_FATAL)
+#define MASK_FreeInstance (ALL_STATES | STATE_FATAL) /* void: freed even where the table is silent */
 #define MASK_SetupExperiment STATE_INSTANTIATED
 #define MASK_EnterInitializationMode STATE_INSTANTIATED
 #define MASK_ExitInitializationMode STATE_INITIALIZATION_MODE
@@ -45,19 +49,20 @@
 #define MASK_Get (STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | STATE_STEP_FAILED | \
                   STATE_TERMINATED | STATE_ERROR)
 #define MASK_Set (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE)
-#define MASK_GetFMUstate NOT_ERROR
+#define MASK_GetFMUstate ALL_STATES
 #define MASK_SetFMUstate ALL_STATES
 #define MASK_FreeFMUstate ALL_STATES
-#define MASK_SerializedFMUstateSize NOT_ERROR
-#define MASK_SerializeFMUstate NOT_ERROR
-#define MASK_DeSerializeFMUstate NOT_ERROR
+#define MASK_SerializedFMUstateSize ALL_STATES
+#define MASK_SerializeFMUstate ALL_STATES
+#define MASK_DeSerializeFMUstate ALL_STATES
 #define MASK_GetDirectionalDerivative (STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | \
-                                       STATE_STEP_FAILED | STATE_TERMINATED)
+                                       STATE_STEP_FAILED | STATE_TERMINATED | STATE_ERROR)
 #define MASK_SetRealInputDerivatives (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE)
-#define MASK_GetRealOutputDerivatives (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED)
+#define MASK_GetRealOutputDerivatives (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED | \
+                                       STATE_ERROR)
 #define MASK_DoStep STATE_STEP_COMPLETE
 #define MASK_CancelStep 0u /* only while an asynchronous step is pending: never here */
-#define MASK_GetStatus (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED | STATE_ERROR)
+#define MASK_GetStatus (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED) /* not Error */
 
 static const char *const category_names[LOG_N_CATEGORIES] = {
     "logEvents", "logStatusWarning", "logStatusError", "logCalls"};
@@ -482,28 +487,103 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* ------------------------------------------------------------------ FMU state */
 
+/* An FMU state (in memory, from fmi2GetFMUstate or fmi2DeSerializeFMUstate): a header naming the
+ * FMU that made it and a copy of the instance's plain-data tail.
+ * Serialized (fmi2SerializeFMUstate): the same header and data, then a 64-bit FNV-1a checksum of
+ * both, so that a truncated, corrupted or foreign byte vector is refused before any of it is used;
+ * a byte vector that passes the checksum is then checked field by field (instance state, times,
+ * flags, and every declared variable by the generated cfg_check_data). The format is this build's
+ * memory layout: it moves between instances of one FMU binary, not between platforms. */
 #define FMU_STATE_MAGIC 0x464d5553u /* "FMUS" */
+#define FMU_STATE_VERSION 2u        /* 1 was the layout without version field and checksum */
 
 typedef struct {
     uint32_t magic;
-    uint32_t size;                 /* STATE_SIZE of the FMU that made it */
+    uint32_t version;
+    uint64_t size;                 /* STATE_SIZE of the FMU that made it */
     char token[64];                /* INSTANTIATION_TOKEN of the FMU that made it */
+} StateHeader;
+
+typedef struct {
+    StateHeader h;
     unsigned char data[STATE_SIZE];
 } FmuStateCopy;
 
+#define SERIALIZED_SIZE (sizeof(StateHeader) + STATE_SIZE + sizeof(uint64_t))
+
+/* state_data_problem reads the two enums of the state as these integer types */
+typedef char instance_state_is_unsigned_sized[sizeof(InstanceState) == sizeof(unsigned) ? 1 : -1];
+typedef char status_is_int_sized[sizeof(fmi2Status) == sizeof(int) ? 1 : -1];
+
+static void header_fill(StateHeader *h)
+{
+    memset(h, 0, sizeof *h);
+    h->magic = FMU_STATE_MAGIC;
+    h->version = FMU_STATE_VERSION;
+    h->size = (uint64_t)STATE_SIZE;
+    strncpy(h->token, INSTANTIATION_TOKEN, sizeof h->token - 1);
+}
+
 static bool state_copy_ok(const FmuStateCopy *s)
 {
-    return s && s->magic == FMU_STATE_MAGIC && s->size == (uint32_t)STATE_SIZE &&
-           strncmp(s->token, INSTANTIATION_TOKEN, sizeof s->token) == 0;
+    return s && s->h.magic == FMU_STATE_MAGIC && s->h.version == FMU_STATE_VERSION &&
+           s->h.size == (uint64_t)STATE_SIZE && strncmp(s->h.token, INSTANTIATION_TOKEN, sizeof s->h.token) == 0;
 }
 
 static void state_copy_fill(FmuStateCopy *s, const ModelInstance *m)
 {
-    s->magic = FMU_STATE_MAGIC;
-    s->size = (uint32_t)STATE_SIZE;
-    memset(s->token, 0, sizeof s->token);
-    strncpy(s->token, INSTANTIATION_TOKEN, sizeof s->token - 1);
+    header_fill(&s->h);
     memcpy(s->data, (const char *)m + STATE_OFFSET, STATE_SIZE);
+}
+
+static uint64_t fnv1a(uint64_t h, const unsigned char *p, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 0x100000001b3ull;
+    }
+    return h;
+}
+
+static uint64_t checksum(const unsigned char *bytes, size_t n) { return fnv1a(0xcbf29ce484222325ull, bytes, n); }
+
+/* The byte at offset `off` of the instance's FMU-state tail (bool fields are read as bytes: a
+ * forged value other than 0/1 must be refused, not loaded as a bool). */
+#define STATE_BYTE(data, field) ((data)[offsetof(ModelInstance, field) - STATE_OFFSET])
+
+/* Why the deserialized data (checksum already verified) cannot be a state of this FMU, or NULL.
+ * `tmp` is a scratch instance the data is copied into, so that its fields are read aligned. */
+static const char *state_data_problem(ModelInstance *tmp, const unsigned char *data, char *why, size_t n)
+{
+    unsigned st;
+    int ls;
+    memcpy((char *)tmp + STATE_OFFSET, data, STATE_SIZE);
+    memcpy(&st, (const char *)tmp + offsetof(ModelInstance, state), sizeof st);
+    if (st != STATE_INSTANTIATED && st != STATE_INITIALIZATION_MODE && st != STATE_STEP_COMPLETE &&
+        st != STATE_STEP_FAILED && st != STATE_TERMINATED && st != STATE_ERROR) {
+        snprintf(why, n, "instance state %u is not one of the FMI 2.0 states", st);
+        return why;
+    }
+    if (STATE_BYTE(data, stopTimeDefined) > 1 || STATE_BYTE(data, paramsDirty) > 1 ||
+        STATE_BYTE(data, outputsDirty) > 1)
+        return "a flag (stopTimeDefined, paramsDirty, outputsDirty) is neither 0 nor 1";
+    if (!isfinite(tmp->startTime) || !isfinite(tmp->stopTime) || !isfinite(tmp->time)) {
+        snprintf(why, n, "startTime = %g, stopTime = %g, time = %g: not all finite", tmp->startTime,
+                 tmp->stopTime, tmp->time);
+        return why;
+    }
+    if (tmp->stopTimeDefined && tmp->stopTime < tmp->startTime) {
+        snprintf(why, n, "stopTime = %g is before startTime = %g", tmp->stopTime, tmp->startTime);
+        return why;
+    }
+    memcpy(&ls, (const char *)tmp + offsetof(ModelInstance, lastStepStatus), sizeof ls);
+    if (ls < (int)fmi2OK || ls > (int)fmi2Pending) {
+        snprintf(why, n, "last step status %d is not an fmi2Status", ls);
+        return why;
+    }
+    if (cfg_check_data(&tmp->d, why, n)) return why;
+    return NULL;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
@@ -542,7 +622,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     if (!*FMUstate) return fmi2OK;
     if (!state_copy_ok((const FmuStateCopy *)*FMUstate))
         return fail(m, fn, "*FMUstate is not a state of this FMU");
-    ((FmuStateCopy *)*FMUstate)->magic = 0;
+    ((FmuStateCopy *)*FMUstate)->h.magic = 0;
     mem_free(&m->cb, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
@@ -555,42 +635,80 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     if (!allowed(m, fn, MASK_SerializedFMUstateSize)) return fmi2Error;
     if (!size) return fail(m, fn, "size pointer is NULL");
     if (!state_copy_ok((const FmuStateCopy *)FMUstate)) return fail(m, fn, "FMUstate is NULL or not a state of this FMU");
-    *size = sizeof(FmuStateCopy);
+    *size = SERIALIZED_SIZE;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
     ModelInstance *m = (ModelInstance *)c;
+    const FmuStateCopy *s = (const FmuStateCopy *)FMUstate;
     const char *fn = "fmi2SerializeFMUstate";
+    unsigned char *out = (unsigned char *)serializedState;
+    uint64_t sum;
     if (!allowed(m, fn, MASK_SerializeFMUstate)) return fmi2Error;
-    if (!state_copy_ok((const FmuStateCopy *)FMUstate)) return fail(m, fn, "FMUstate is NULL or not a state of this FMU");
+    if (!state_copy_ok(s)) return fail(m, fn, "FMUstate is NULL or not a state of this FMU");
     if (!serializedState) return fail(m, fn, "serializedState is NULL");
-    if (size != sizeof(FmuStateCopy))
+    if (size != SERIALIZED_SIZE)
         return fail(m, fn, "size = %lu, expected %lu (from fmi2SerializedFMUstateSize)", (unsigned long)size,
-                    (unsigned long)sizeof(FmuStateCopy));
-    memcpy(serializedState, FMUstate, sizeof(FmuStateCopy));
+                    (unsigned long)SERIALIZED_SIZE);
+    memcpy(out, &s->h, sizeof s->h);
+    memcpy(out + sizeof s->h, s->data, STATE_SIZE);
+    sum = checksum(out, sizeof s->h + STATE_SIZE);
+    memcpy(out + sizeof s->h + STATE_SIZE, &sum, sizeof sum);
     return fmi2OK;
+}
+
+/* Copy of at most 63 bytes of a foreign token, non-printable bytes as '?', for a message. */
+static void printable_token(const char *in, char out[64])
+{
+    size_t i;
+    for (i = 0; i < 63 && in[i]; i++) out[i] = (in[i] >= 0x20 && in[i] < 0x7f) ? in[i] : '?';
+    out[i] = '\0';
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate)
 {
     ModelInstance *m = (ModelInstance *)c;
-    FmuStateCopy tmp, *s;
+    const unsigned char *in = (const unsigned char *)serializedState;
+    StateHeader h;
+    uint64_t sum;
+    FmuStateCopy *s;
+    ModelInstance *tmp;
+    const char *problem;
+    char why[256], tok[64];
     const char *fn = "fmi2DeSerializeFMUstate";
     if (!allowed(m, fn, MASK_DeSerializeFMUstate)) return fmi2Error;
     if (!serializedState || !FMUstate) return fail(m, fn, "serializedState or FMUstate is NULL");
-    if (size != sizeof(FmuStateCopy))
-        return fail(m, fn, "size = %lu, expected %lu: not a serialized state of %s", (unsigned long)size,
-                    (unsigned long)sizeof(FmuStateCopy), MODEL_IDENTIFIER);
-    memcpy(&tmp, serializedState, sizeof tmp);
-    if (!state_copy_ok(&tmp))
-        return fail(m, fn, "the byte vector is not a serialized state of this FMU (magic, size or "
-                    "instantiation token differ)");
+    if (size != SERIALIZED_SIZE)
+        return fail(m, fn, "size = %lu bytes, expected %lu: not a serialized state of %s (%s)", (unsigned long)size,
+                    (unsigned long)SERIALIZED_SIZE, MODEL_IDENTIFIER, size < SERIALIZED_SIZE ? "truncated?" : "too long");
+    memcpy(&h, in, sizeof h);
+    if (h.magic != FMU_STATE_MAGIC)
+        return fail(m, fn, "the byte vector does not start with the FMU-state magic number: not a serialized "
+                    "state of %s", MODEL_IDENTIFIER);
+    if (h.version != FMU_STATE_VERSION)
+        return fail(m, fn, "serialized-state format version %u, this FMU reads version %u", (unsigned)h.version,
+                    (unsigned)FMU_STATE_VERSION);
+    if (h.size != (uint64_t)STATE_SIZE || strncmp(h.token, INSTANTIATION_TOKEN, sizeof h.token) != 0) {
+        printable_token(h.token, tok);
+        return fail(m, fn, "a state of another FMU or build (instantiation token '%s', state size %llu; this is "
+                    "%s, token '%s', size %lu)", tok, (unsigned long long)h.size, MODEL_IDENTIFIER,
+                    INSTANTIATION_TOKEN, (unsigned long)STATE_SIZE);
+    }
+    memcpy(&sum, in + sizeof h + STATE_SIZE, sizeof sum);
+    if (sum != checksum(in, sizeof h + STATE_SIZE))
+        return fail(m, fn, "checksum mismatch: the byte vector was corrupted after fmi2SerializeFMUstate");
+    tmp = (ModelInstance *)mem_alloc(&m->cb, 1, sizeof(ModelInstance));
+    if (!tmp) return fail(m, fn, "out of memory");
+    problem = state_data_problem(tmp, in + sizeof h, why, sizeof why);
+    mem_free(&m->cb, tmp);
+    if (problem) return fail(m, fn, "not a valid state of %s: %s", MODEL_IDENTIFIER, problem);
     s = (FmuStateCopy *)mem_alloc(&m->cb, 1, sizeof(FmuStateCopy));
     if (!s) return fail(m, fn, "out of memory");
-    memcpy(s, &tmp, sizeof tmp);
+    memcpy(&s->h, &h, sizeof h);
+    memcpy(s->data, in + sizeof h, STATE_SIZE);
     *FMUstate = s;
     return fmi2OK;
 }
@@ -642,6 +760,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                     t, m->time);
     if (!isfinite(h) || !(h > 0.0))
         return fail(m, fn, "communicationStepSize = %g must be finite and > 0", h);
+    if (!isfinite(t + h))
+        return fail(m, fn, "the step from t = %g with h = %g ends at a time that is not finite", t, h);
     if (m->stopTimeDefined && t + h > m->stopTime + tolerance(m->stopTime))
         return fail(m, fn, "step to t = %.17g would pass stopTime = %.17g", t + h, m->stopTime);
     s = model_step(m, t, h);
@@ -662,8 +782,8 @@ fmi2Status fmi2CancelStep(fmi2Component c)
 {
     ModelInstance *m = (ModelInstance *)c;
     if (!m) return fmi2Error;
-    return fail(m, "fmi2CancelStep", "no asynchronous step is pending (this FMU never returns fmi2Pending); "
-                "not allowed in state %s", fmu_state_name(m->state));
+    return fail(m, "fmi2CancelStep", "not allowed in state %s (no asynchronous step is pending: this FMU "
+                "never returns fmi2Pending)", fmu_state_name(m->state));
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)

@@ -113,6 +113,11 @@ fmi2Status cfg_get_boolean(ModelInstance *m, fmi2ValueReference vr, fmi2Boolean 
 fmi2Status cfg_set_real(ModelInstance *m, fmi2ValueReference vr, fmi2Real value);
 fmi2Status cfg_set_integer(ModelInstance *m, fmi2ValueReference vr, fmi2Integer value);
 fmi2Status cfg_set_boolean(ModelInstance *m, fmi2ValueReference vr, fmi2Boolean value);
+/* Check a ModelData read back by fmi2DeSerializeFMUstate as the setters would: every declared Real
+ * finite and within its bounds, Integers within their bounds, Booleans 0 or 1 (internal fields
+ * are not checked: the serialized state's checksum protects them). Returns 0 if it passes, else
+ * 1 with the first problem ("m_s = nan: not finite") written to why[0..n-1]. */
+int cfg_check_data(const ModelData *d, char *why, size_t n);
 /* FMI name ("K[1,2]") of a value reference and its type ("Real"/"Integer"/"Boolean") through
  * *type (may be NULL); NULL if the value reference does not exist. */
 const char *cfg_variable_name(fmi2ValueReference vr, const char **type);
