@@ -178,18 +178,85 @@ def test_bad_step_size(hosts, block, step):
     h.fmi2FreeInstance(c)
 
 
+#: blocks whose outputs are functions of time alone (no state), with parameters that make them
+#: change with the last bit of the time: their outputs must be those at exactly t0 + k*h + h
+TIME_DRIVEN = {
+    "Road": {"profile": ("int", 4), "sine_amplitude": ("real", 0.05), "sine_frequency": ("real", 1000.0)},
+    "HubMotor": {"speed": ("real", 900.0), "e_r": ("real", 0.2)},
+}
+
+
+def _configured(h, block, name, start=0.0, stop=None):
+    """An instance in StepComplete at ``start``, with the block's TIME_DRIVEN parameters."""
+    c = h.instantiate(name)
+    for par, (kind, value) in TIME_DRIVEN.get(block, {}).items():
+        st = h.set_real(c, [par], [value]) if kind == "real" else h.set_int(c, [par], [value])
+        assert st == H.OK, h.log
+    assert h.fmi2SetupExperiment(c, 0, 0.0, start, stop is not None, stop or 0.0) == H.OK
+    assert h.fmi2EnterInitializationMode(c) == H.OK
+    assert h.fmi2ExitInitializationMode(c) == H.OK
+    return c
+
+
+def _outputs(h, c):
+    st, vals = h.get_real(c, h.names("output", "Real"))
+    assert st == H.OK
+    return vals
+
+
 @pytest.mark.parametrize("block", BUILDABLE)
-def test_time_is_set_not_accumulated_and_stop_time(hosts, block):
+@pytest.mark.parametrize("t0, step, n", [(0.0, 0.1, 10), (1.5, 0.1, 10)])
+def test_time_is_communication_point_plus_step(hosts, block, t0, step, n):
+    """After fmi2DoStep(tc, h) the FMU's time is exactly tc + h (FMI 2.0 sec. 4.2.2), never its
+    own running sum. The host passes tc_k = t0 + k*h, for which the running sum of h differs
+    from tc_k + h at several k (ten steps of 0.1: 0.9999999999999999 against 1.0), so an FMU that
+    accumulated its time (time += h) fails here, on its reported time and, for blocks driven by
+    time alone, on its outputs."""
     h = hosts(block)
-    c = h.ready(stop=0.3)
-    t = 0.0
-    for _ in range(3):                  # 0.1 + 0.1 + 0.1 != 0.3 in binary; must still reach 0.3
-        assert h.fmi2DoStep(c, t, 0.1, 0) == H.OK
-        t += 0.1
-    st, now = h.real_status(c)
-    assert st == H.OK and now == 0.30000000000000004 == t  # currentCommunicationPoint + h exactly
-    expect_error(h, h.fmi2DoStep(c, t, 0.1, 0), "would pass stopTime = 0.29999999999999999")
+    stop = t0 + n * step
+    c = _configured(h, block, "inst", t0, stop)
+    acc, differs = t0, 0
+    for k in range(n):
+        tc = t0 + k * step
+        assert h.fmi2DoStep(c, tc, step, 0) == H.OK, h.log
+        acc += step
+        differs += acc != tc + step
+        st, now = h.real_status(c)
+        assert st == H.OK and now == tc + step, (k, now, tc + step, acc)   # bit for bit
+    assert differs >= 4, "the sequence must separate t_k + h from the running sum"
+    if block in TIME_DRIVEN:
+        # outputs equal those of an instance stepped once to the same time, and differ from
+        # those at the running sum: the comparison sees the last bit of the time
+        one = _configured(h, block, "one", t0)
+        assert h.fmi2DoStep(one, t0, (tc + step) - t0, 0) == H.OK and h.real_status(one)[1] == tc + step
+        at_acc = _configured(h, block, "acc", t0)
+        assert h.fmi2DoStep(at_acc, t0, acc - t0, 0) == H.OK and h.real_status(at_acc)[1] == acc
+        assert _outputs(h, c) == _outputs(h, one)
+        assert _outputs(h, at_acc) != _outputs(h, one)
+        h.fmi2FreeInstance(one)
+        h.fmi2FreeInstance(at_acc)
+    # stopTime = t0 + n*h is reached: one more step would pass it
+    expect_error(h, h.fmi2DoStep(c, t0 + n * step, step, 0), "would pass stopTime")
     h.fmi2FreeInstance(c)
+
+
+@pytest.mark.parametrize("block", BUILDABLE)
+def test_do_step_rejects_a_wrong_communication_point_after_many_steps(hosts, block):
+    """At t = 1 (after ten steps of 0.1): the previous point (a repeated step without
+    fmi2SetFMUstate) and a point 3e-9 away are refused naming both times; the running sum
+    0.9999999999999999 is the same point within the 1e-9 * max(1, |t|) tolerance."""
+    h = hosts(block)
+    for tc, ok in [(0.9, False), (1.0 + 3e-9, False), (1.0 - 3e-9, False), (0.9999999999999999, True),
+                   (1.0 + 5e-10, True)]:
+        c = h.ready()
+        for k in range(10):
+            assert h.fmi2DoStep(c, k * 0.1, 0.1, 0) == H.OK
+        st = h.fmi2DoStep(c, tc, 0.1, 0)
+        if ok:
+            assert st == H.OK and h.real_status(c)[1] == tc + 0.1
+        else:
+            expect_error(h, st, "fmi2DoStep", f"currentCommunicationPoint = {tc:.17g}", "time 1")
+        h.fmi2FreeInstance(c)
 
 
 @pytest.mark.parametrize("block", BUILDABLE)
