@@ -43,6 +43,7 @@ class Variable:
     max_exclusive: bool = False
     description: str = ""
     depends_on: tuple = ()   # names of scalar inputs (expanded)
+    generic_unit: str = ""   # why this Real has no unit (a port wired to anything), else ""
 
     @property
     def c_name(self) -> str:
@@ -80,6 +81,19 @@ def _element_names(base: str, shape: tuple) -> list:
     for idx in itertools.product(*[range(n) for n in shape]):
         out.append((f"{base}[{','.join(str(i + 1) for i in idx)}]", idx))
     return out
+
+
+def _element_units(v: dict, n: int, where: str) -> list:
+    """Unit of each of the ``n`` elements: ``unit`` is one unit for all (a string), or for an
+    array one entry per element in row-major order (a list; ``null`` = no unit)."""
+    u = v.get("unit")
+    if isinstance(u, list):
+        if "shape" not in v:
+            raise DeclarationError(f"{where}: a list of units needs an array (shape)")
+        if len(u) != n:
+            raise DeclarationError(f"{where}: {len(u)} units for {n} elements (one per element, row-major)")
+        return [None if x is None else str(x) for x in u]
+    return [None if u is None else str(u)] * n
 
 
 def load(block_or_path) -> Declaration:
@@ -153,6 +167,12 @@ def load(block_or_path) -> Declaration:
             raise DeclarationError(f"{where}: name '{v['name']}' is not a C identifier")
         if shape and not all(isinstance(n, int) and n > 0 for n in shape):
             raise DeclarationError(f"{where}: shape {list(shape)} must be positive integers")
+        units = _element_units(v, len(names), where)
+        generic = v.get("generic_unit", "")
+        if not isinstance(generic, str):
+            raise DeclarationError(f"{where}: generic_unit must be a text (why the variable has no unit)")
+        if generic and "unit" in v:
+            raise DeclarationError(f"{where}: a variable with generic_unit declares no unit")
         for k, (name, idx) in enumerate(names):
             vr = int(v["vr"]) + k
             if vr in seen_vr:
@@ -161,10 +181,11 @@ def load(block_or_path) -> Declaration:
             variables.append(Variable(
                 name=name, base=v["name"], index=idx, vr=vr, type=v["type"],
                 causality=v["causality"], variability=variability,
-                unit=v.get("unit"), start=v.get("start"), min=v.get("min"), max=v.get("max"),
+                unit=units[k], start=v.get("start"), min=v.get("min"), max=v.get("max"),
                 min_exclusive=bool(v.get("min_exclusive", False)),
                 max_exclusive=bool(v.get("max_exclusive", False)),
-                description=str(v.get("description", "")).strip(), depends_on=tuple(deps)))
+                description=str(v.get("description", "")).strip(), depends_on=tuple(deps),
+                generic_unit=" ".join(generic.split())))
     return Declaration(
         model_identifier=raw["model_identifier"], description=str(raw.get("description", "")).strip(),
         default_experiment=dict(raw.get("default_experiment", {})),

@@ -116,6 +116,12 @@ def check_declaration(decl: Declaration, units: dict) -> None:
             raise DeclarationError(f"{vw}: unit '{v.unit}' is not defined in {UNITS_FILE}")
         if v.unit is not None and v.type != "Real":
             raise DeclarationError(f"{vw}: only Real variables may have a unit")
+        if v.type != "Real" and v.generic_unit:
+            raise DeclarationError(f"{vw}: only Real variables have units (generic_unit on a {v.type})")
+        if v.type == "Real" and v.unit is None and not v.generic_unit:
+            raise DeclarationError(
+                f"{vw}: a Real variable needs a unit (one of {UNITS_FILE}; \"1\" for a ratio), or for a "
+                f"port wired to quantities of any unit 'generic_unit: <why it has none>'")
         if v.type == "Real":
             try:
                 s = float(v.start)

@@ -131,6 +131,29 @@ class ModelInfo:
                     return (base - float(bu.offset)) / float(bu.factor)
         return None
 
+    def unit_mismatch(self, var: VarInfo, other: "ModelInfo", ovar: VarInfo) -> str | None:
+        """Why a connection from ``var`` (of this model) to ``ovar`` (of ``other``) joins
+        incompatible units, or ``None``.
+
+        Compatible: either side without a unit (FMI 2.0: not known, e.g. a generic input that
+        takes any measurement), the same unit name, or two units with the same base-unit
+        exponents, factor and offset. A connection copies the value: it converts nothing.
+        """
+        if var.unit is None or ovar.unit is None or var.unit == ovar.unit:
+            return None
+        a, b = self.units.get(var.unit), other.units.get(ovar.unit)
+        if a is None or b is None or a.baseUnit is None or b.baseUnit is None:
+            return "a unit without a definition cannot be compared"
+        exps = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+        ea = {e: getattr(a.baseUnit, e, 0) for e in exps}
+        eb = {e: getattr(b.baseUnit, e, 0) for e in exps}
+        if ea != eb:
+            return "different physical quantities"
+        if (float(a.baseUnit.factor), float(a.baseUnit.offset)) != (float(b.baseUnit.factor),
+                                                                    float(b.baseUnit.offset)):
+            return "same quantity, different scale: a connection does not convert units"
+        return None
+
     def unit_choices(self, var: VarInfo) -> str:
         u = self.units.get(var.unit) if var.unit else None
         names = [var.unit or "(none)"] + ([d.name for d in u.displayUnits] if u else [])
@@ -352,6 +375,10 @@ class _Resolver:
                 bad = True
             elif not bad and a.type != "Real":
                 self.add(path, f"{text}: only Real connections are supported, got {a.type}")
+                bad = True
+            elif not bad and infos[si].unit_mismatch(a, infos[di], b):
+                self.add(path, f"{text}: unit mismatch, source is {a.unit}, destination is {b.unit} "
+                         f"({infos[si].unit_mismatch(a, infos[di], b)})")
                 bad = True
             key = (di, dv)
             if key in driven:

@@ -44,7 +44,12 @@ def expand_yaml(block):
             idx, names = [()], [v["name"]]
         names_of[v["name"]] = names
         for k, (n, i) in enumerate(zip(names, idx)):
-            out.append(dict(v, name=n, base=v["name"], index=tuple(x - 1 for x in i), vr=v["vr"] + k))
+            e = dict(v, name=n, base=v["name"], index=tuple(x - 1 for x in i), vr=v["vr"] + k)
+            if isinstance(v.get("unit"), list):      # one unit per element (None: no unit)
+                e.pop("unit")
+                if v["unit"][k] is not None:
+                    e["unit"] = v["unit"][k]
+            out.append(e)
     for v in out:
         v["deps"] = [n for d in v.get("depends_on", []) for n in names_of[d]]
         default = "fixed" if v["causality"] == "parameter" else ("continuous" if v["type"] == "Real" else "discrete")
@@ -380,6 +385,11 @@ def test_bad_declarations_are_named(tmp_path):
         (lambda d: d["variables"][2].update(variability="continuous"), "variability 'continuous' not allowed"),
         (lambda d: d["variables"][0].update(type="Float"), "type 'Float' is not one of"),
         (lambda d: d.update(internal=["double *p"]), "internal field 'double *p'"),
+        (lambda d: d["variables"][1].pop("unit"), "variable u_max: a Real variable needs a unit"),
+        (lambda d: d["variables"][4].update(unit=["N"]), "1 units for 2 elements"),
+        (lambda d: d["variables"][1].update(unit=["N"]), "a list of units needs an array"),
+        (lambda d: d["variables"][3].update(unit="m"), "a variable with generic_unit declares no unit"),
+        (lambda d: d["variables"][2].update(generic_unit="any"), "only Real variables have units"),
     ]
     for mutate, message in cases:
         d = json.loads(json.dumps(good))

@@ -54,7 +54,8 @@ variables:
   - {name: F_act_rear,    vr: 108, type: Real, causality: input, variability: continuous, unit: N,   start: 0.0, description: "rear actuator force F_ar (u2 of eq. 9)"}
   # ---- outputs ----
   - {name: x, shape: [8], vr: 201, type: Real, causality: output, variability: continuous, start: 0.0, depends_on: [],
-     description: "state of eq. (9): [z_sf-z_uf, z_sr-z_ur, z_uf-q_f, z_ur-q_r, dz_sf, dz_sr, dz_uf, dz_ur] (SI units: m for 1-4, m/s for 5-8)"}
+     unit: [m, m, m, m, m/s, m/s, m/s, m/s],
+     description: "state of eq. (9): [z_sf-z_uf, z_sr-z_ur, z_uf-q_f, z_ur-q_r, dz_sf, dz_sr, dz_uf, dz_ur]"}
   - {name: z_s_ddot,        vr: 301, type: Real, causality: output, variability: continuous, unit: m/s2,   start: 0.0, depends_on: [F_act_front, F_act_rear], description: "body vertical acceleration at the CG (z_u1 of eq. 16)"}
   - {name: phi_ddot,        vr: 302, type: Real, causality: output, variability: continuous, unit: rad/s2, start: 0.0, depends_on: [F_act_front, F_act_rear], description: "body pitch acceleration (z_u2 of eq. 16)"}
   - {name: travel_front,    vr: 303, type: Real, causality: output, variability: continuous, unit: m,      start: 0.0, depends_on: [], description: "front suspension travel z_sf - z_uf"}

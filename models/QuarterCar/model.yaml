@@ -36,7 +36,7 @@ variables:
   - {name: dz_r, vr: 102, type: Real, causality: input, variability: continuous, unit: m/s, start: 0.0, description: "road vertical velocity (w of eq. 1)"}
   - {name: u,    vr: 103, type: Real, causality: input, variability: continuous, unit: N,   start: 0.0, description: "actuator force (physical; the paper's normalized input times u_max)"}
   - {name: x, shape: [4], vr: 201, type: Real, causality: output, variability: continuous, start: 0.0, depends_on: [],
-     description: "state of eq. (32): [z_s-z_u, dz_s, z_u-z_r, dz_u] (m, m/s, m, m/s)"}
+     unit: [m, m/s, m, m/s], description: "state of eq. (32): [z_s-z_u, dz_s, z_u-z_r, dz_u]"}
   - {name: body_acc,        vr: 301, type: Real, causality: output, variability: continuous, unit: m/s2, start: 0.0, depends_on: [u], description: "body vertical acceleration ddz_s (controlled output z1)"}
   - {name: travel,          vr: 302, type: Real, causality: output, variability: continuous, unit: m,    start: 0.0, depends_on: [], description: "suspension travel z_s - z_u"}
   - {name: travel_ratio,    vr: 303, type: Real, causality: output, variability: continuous, unit: "1",  start: 0.0, depends_on: [], description: "(z_s - z_u) / z_max (eq. 34, first constraint)"}
