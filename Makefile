@@ -9,10 +9,12 @@
 #                           commit the diff with the reason in the message)
 #   make bench  co-simulation timings side by side (bench/bench_cosim.py, docs/performance.md);
 #               needs the FMUs and gains of `make fmus`
+#   make fuzz   the long libFuzzer run of every FMU's FMI API (docs/fuzzing.md; FUZZ_SECONDS per
+#               FMU, default 600: ~50 min); `make test` runs a 12 s bounded run of each
 PYTHON ?= python
 DEPS_STAMP := build/.deps-installed
 
-.PHONY: deps fmus blocks gains test clean reproduce update-references bench
+.PHONY: deps fmus blocks gains test clean reproduce update-references bench fuzz
 
 deps: $(DEPS_STAMP)
 
@@ -46,3 +48,8 @@ clean:
 # Depends on the FMU builds only (not on recomputing the gains): run `make fmus` once first.
 bench: blocks
 	$(PYTHON) bench/bench_cosim.py $(BENCH_ARGS)
+
+# Long fuzz run (docs/fuzzing.md): the working corpus grows in build/fuzz/<Block>/corpus.
+FUZZ_SECONDS ?= 600
+fuzz: blocks
+	$(PYTHON) tests/fuzz/fuzz.py run --seconds $(FUZZ_SECONDS)

@@ -260,6 +260,39 @@ def test_do_step_rejects_a_wrong_communication_point_after_many_steps(hosts, blo
 
 
 @pytest.mark.parametrize("block", BUILDABLE)
+def test_step_to_a_non_finite_time_is_refused(hosts, block):
+    """DBL_MAX twice would end at t = inf (then sin(inf), wrap(inf) = NaN outputs): the second
+    step is refused (found by the fuzz harness, tests/fuzz/corpus/*/nonfinite-step-end*)."""
+    import sys as _sys
+    h = hosts(block)
+    c = h.ready()
+    big = _sys.float_info.max
+    st = h.fmi2DoStep(c, 0.0, big, 0)
+    if block in ("HalfCar", "QuarterCar"):      # exp(A h) overflows: the step itself fails
+        expect_error(h, st, "fmi2DoStep")
+    else:                                       # no dynamics over time: it reaches DBL_MAX
+        assert st == H.OK and h.real_status(c) == (H.OK, big)
+        expect_error(h, h.fmi2DoStep(c, big, big, 0), "fmi2DoStep", "ends at a time that is not finite")
+    h.fmi2FreeInstance(c)
+
+
+def test_output_overflow_is_an_error_not_inf(hosts):
+    """K = 2 times y = DBL_MAX overflows: fmi2GetReal answers fmi2Error naming the output,
+    never inf (found by the fuzz harness, tests/fuzz/corpus/Controller/overflow-gain-times-input)."""
+    import sys as _sys
+    h = hosts("Controller")
+    c = h.instantiate()
+    assert h.set_real(c, ["K[1,1]"], [2.0]) == H.OK
+    assert h.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == H.OK
+    assert h.fmi2EnterInitializationMode(c) == H.OK
+    assert h.fmi2ExitInitializationMode(c) == H.OK
+    assert h.set_real(c, ["y[1]"], [_sys.float_info.max]) == H.OK
+    expect_error(h, h.get_real(c, ["u[1]"])[0], "fmi2GetReal", "u[1] = inf: not finite",
+                 "inputs or parameters too large")
+    h.fmi2FreeInstance(c)
+
+
+@pytest.mark.parametrize("block", BUILDABLE)
 def test_setup_experiment_rejects_bad_times(hosts, block):
     h = hosts(block)
     c = h.instantiate()

@@ -238,8 +238,13 @@ static fmi2Status refresh_outputs(ModelInstance *m, const char *fn)
     }
     if (m->outputsDirty && (m->state & (STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE |
                                         STATE_STEP_FAILED | STATE_TERMINATED))) {
+        char why[160];
         model_outputs(m, m->time);
         m->outputsDirty = false;
+        /* an overflow (e.g. a huge gain times a huge input) must not reach the host as inf/NaN */
+        if (cfg_check_data(&m->d, why, sizeof why))
+            return fail(m, fn, "at t = %g the model's outputs are not valid: %s (inputs or parameters too "
+                        "large?)", m->time, why);
     }
     return s;
 }
@@ -416,7 +421,22 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 /* ------------------------------------------------------------------ get / set */
 
-#define DEFINE_GET(FN, CTYPE, CFG)                                                              \
+/* A Real handed to the host is finite: in the Error state the getters return the values as they
+ * are (FMI 2.0: "for debugging only"), which may be the non-finite result that caused the error. */
+static fmi2Status real_value_ok(ModelInstance *m, fmi2ValueReference vr, const fmi2Real *v)
+{
+    if (isfinite(*v)) return fmi2OK;
+    return fail(m, "fmi2GetReal", "%s (value reference %u) = %g is not finite (the last computation of the "
+                "outputs failed)", cfg_variable_name(vr, NULL), (unsigned)vr, *v);
+}
+
+static fmi2Status no_check(ModelInstance *m, fmi2ValueReference vr, const void *v)
+{
+    (void)m; (void)vr; (void)v;
+    return fmi2OK;
+}
+
+#define DEFINE_GET(FN, CTYPE, CFG, CHECK)                                                       \
     fmi2Status FN(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, CTYPE value[])   \
     {                                                                                           \
         ModelInstance *m = (ModelInstance *)c;                                                  \
@@ -430,6 +450,8 @@ fmi2Status fmi2Reset(fmi2Component c)
         for (i = 0; i < nvr; i++) {                                                             \
             s = fmu_worst(s, CFG(m, vr[i], &value[i]));                                         \
             if (s >= fmi2Error) return finish(m, s);                                            \
+            s = fmu_worst(s, CHECK(m, vr[i], &value[i]));                                       \
+            if (s >= fmi2Error) return s;                                                       \
         }                                                                                       \
         return s;                                                                               \
     }
@@ -449,9 +471,9 @@ fmi2Status fmi2Reset(fmi2Component c)
         return s;                                                                               \
     }
 
-DEFINE_GET(fmi2GetReal, fmi2Real, cfg_get_real)
-DEFINE_GET(fmi2GetInteger, fmi2Integer, cfg_get_integer)
-DEFINE_GET(fmi2GetBoolean, fmi2Boolean, cfg_get_boolean)
+DEFINE_GET(fmi2GetReal, fmi2Real, cfg_get_real, real_value_ok)
+DEFINE_GET(fmi2GetInteger, fmi2Integer, cfg_get_integer, no_check)
+DEFINE_GET(fmi2GetBoolean, fmi2Boolean, cfg_get_boolean, no_check)
 DEFINE_SET(fmi2SetReal, fmi2Real, cfg_set_real)
 DEFINE_SET(fmi2SetInteger, fmi2Integer, cfg_set_integer)
 DEFINE_SET(fmi2SetBoolean, fmi2Boolean, cfg_set_boolean)
