@@ -123,6 +123,13 @@ SEEDS = {
     "seed-extreme-values": bytes([0, 6, 3, 1, 1, 12, 0, 0, 1, 0, 2, 12, 0, 0, 1, 0, 3, 12, 0, 0, 1, 0, 3,
                                   6, 3, 1, 17, 10, 0, 0, 1, 0, 18, 10, 0, 0, 1, 0, 19, 10, 0, 0, 1, 0,
                                   14, 0, 1, 0, 0, 14, 0, 1, 1, 0]),
+    # the contact options (first Integer and first Boolean parameter = 1: HalfCar tyre_contact,
+    # bump_stops), then Real inputs 22 and 23 of the known list at 1e6 (HalfCar F_act_*), steps
+    # of 1 ms, the forces off, more steps: wheel lift-off and bump-stop events inside steps
+    "seed-contact": bytes([0, 7, 1, 1, 2, 0, 0, 1, 1, 0, 8, 1, 1, 1, 0, 0, 1, 1, 0, 3,
+                           6, 2, 1, 22, 14, 0, 0, 1, 0, 23, 14, 0, 0, 1, 0] + [14, 0, 1, 0, 0] * 12 +
+                          [6, 2, 1, 22, 0, 0, 0, 1, 0, 23, 0, 0, 0, 1, 0] + [14, 0, 1, 0, 0] * 12 +
+                          [10, 3, 1, 30, 31, 32]),
 }
 
 
