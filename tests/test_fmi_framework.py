@@ -593,7 +593,7 @@ def test_hostile_serialized_states_rejected(hosts, block):
         (H.forge_state(blob, header={"token": b"{00000000-0000-4000-8000-000000000000}"}),
          "a state of another FMU or build"),
         (H.forge_state(blob, data_patch=(0, struct.pack("<I", H.INSTANCE_STATE["Fatal"]))),
-         "instance state 64 is not one of the FMI 2.0 states"),
+         "instance state 64 is not one of the FMI states"),
         (H.forge_state(blob, data_patch=(0, struct.pack("<I", 3))), "instance state 3"),
         (H.forge_state(blob, data_patch=(off["startTime"], struct.pack("<d", math.nan))), "not all finite"),
         (H.forge_state(blob, data_patch=(off["stopTime"], struct.pack("<d", -1.0))),
