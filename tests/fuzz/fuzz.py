@@ -167,8 +167,8 @@ def fuzz(block: str, exe: Path, seconds: int, work: Path | None = None) -> Resul
     art.mkdir(parents=True, exist_ok=True)
     seeds = CORPUS / block
     seeds.mkdir(parents=True, exist_ok=True)
-    if not any(work.iterdir()):
-        for name, data in SEEDS.items():
+    for name, data in SEEDS.items():            # (again if the corpus was reduced)
+        if not (work / name).exists():
             (work / name).write_bytes(data)
     before = set(art.iterdir())
     env = dict(os.environ, **ENV)
