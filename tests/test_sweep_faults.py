@@ -2,9 +2,10 @@
 interrupts, resume").
 
 A run is made to fail for real: a controller gain the Controller FMU accepts at set-up
-(``K[1,1] = 1e12``) drives the actuator force to -inf during stepping, which the HalfCar FMU
-rejects in ``fmi2SetReal`` ("F_act_front = -inf rejected: not finite"). The points that do not
-fail are compared with the same runs made one by one from plain scenarios without a sweep.
+(``K[1,1] = 1e12``) drives the actuator force to -inf during stepping, which the Controller FMU
+refuses to hand over: its ``fmi2GetReal`` answers fmi2Error ("u[1] = -inf: not finite"). The
+points that do not fail are compared with the same runs made one by one from plain scenarios
+without a sweep.
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ EXPERIMENT = "{start: 0.0, stop: 0.3, step: 1.0e-4}"
 SPEEDS = [6.0, 8.0, 10.0, 12.0, 14.0]          # m/s
 GAINS = [0.0, 1.0e12, 0.0, 0.0, 1.0e12]        # ctrl.K[1,1]: points 1 and 4 fail
 FAILING = {1, 4}
-FMU_MESSAGE = "F_act_front = -inf rejected: not finite"
+FMU_MESSAGE = "u[1] = -inf: not finite"
 
 
 def _sweep_yaml(fmus, gains=GAINS):
@@ -83,7 +84,7 @@ def _check_marked(out: Path, reference, plot=True):
         if k in FAILING:
             assert "metrics" not in p
             e = p["error"]
-            assert (e["instance"], e["function"]) == ("body", "fmi2SetReal")
+            assert (e["instance"], e["function"]) == ("ctrl", "fmi2GetReal")
             assert FMU_MESSAGE in e["message"] and 0 < e["time"] < 0.3
         else:
             assert p["metrics"] == reference[k]
@@ -184,7 +185,7 @@ def test_every_run_failed_writes_nothing(tmp_path, fmus, capsys):
     (out / "metrics.json").write_text("{}\n")
     assert main(["run", str(s), "--out", str(out), "--jobs", "2", "-q", "--no-plots"]) == 1
     err = capsys.readouterr().err
-    assert "simulation failed: instance 'body' (case default@0)" in err and "FMU log" in err
+    assert "simulation failed: instance 'ctrl' (case default@0)" in err and "FMU log" in err
     assert "failed runs (5 of 5" in err and err.count(FMU_MESSAGE) == 1 + 5
     assert f"every run failed: nothing was written; {out} is unchanged" in err
     assert [p.name for p in out.iterdir()] == ["metrics.json"] and _siblings(out) == []
@@ -203,14 +204,14 @@ def test_a_failed_case_keeps_the_other_cases(tmp_path, fmus, capsys):
     assert main(["run", str(s), "--out", str(out)]) == 1
     meta = json.loads((out / "metrics.json").read_text())
     assert meta["cases"]["good"]["metrics"] == ref
-    assert meta["cases"]["bad"]["error"]["function"] == "fmi2SetReal"
+    assert meta["cases"]["bad"]["error"]["function"] == "fmi2GetReal"
     assert FMU_MESSAGE in meta["failed_runs"][0]["error"]
     assert sorted(p.name for p in out.iterdir()) == ["good.csv", "metrics.json",
                                                     "time_histories.png"]
     rows = (out / "good.csv").read_text().splitlines()
     assert len(rows) == len(t) + 1 and float(rows[-1].split(",")[1]) == v[-1, 0]
     cap = capsys.readouterr()
-    assert "failed runs (1 of 2" in cap.err and "bad: instance 'body'" in cap.err
+    assert "failed runs (1 of 2" in cap.err and "bad: instance 'ctrl'" in cap.err
 
 
 def test_a_dying_worker_fails_only_its_run(tmp_path, fmus, reference):
