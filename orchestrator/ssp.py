@@ -5,7 +5,9 @@
 The archive holds
 
 * ``SystemStructure.ssd``: one ``<ssd:Component>`` per instance (``source="resources/X.fmu"``),
-  its connectors (every connected input/output and every recorded output, typed ``ssc:Real``),
+  its connectors (every connected input/output and every recorded output, typed ``ssc:Real``
+  without a ``unit`` attribute: SSP 1.0 then takes the FMU variable's unit, so the units of
+  the model descriptions apply, a generic port's none),
   the case's parameter values (scenario values, gains files, sweep value; already converted to
   the variables' SI units) as an inline ``<ssd:ParameterValues>`` parameter set, one
   ``<ssd:Connection>`` per scalar connection (array connections are expanded element by element)
