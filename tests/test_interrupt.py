@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Seconds from the signal to the process's exit (docs: "within a second or two").
 MAX_EXIT_S = 2.0
-#: Runs of the drill's sweep (4 cases x 6 speeds).
+#: Runs of the drill's sweep (6 cases x 4 speeds).
 N_RUNS = 24
 
 
@@ -111,6 +111,14 @@ class _Drill:
 
     def leftovers(self, pid=None):
         bad = _session(pid) if pid is not None else []
+        # the session leader has exited and been reaped: a child that died with it (e.g. one
+        # forked by a library and not yet exec'd when the signal came) is now init's, a zombie
+        # until init reaps it, which on a loaded machine can take a moment; a zombie that stays
+        # (or any live process) is a leak
+        deadline = time.monotonic() + 2.0
+        while bad and all(" Z " in b for b in bad) and time.monotonic() < deadline:
+            time.sleep(0.05)
+            bad = _session(pid)
         bad += [f"temporary: {f}" for f in self.tmpdir.iterdir()]
         parent = self.out.parent
         bad += [f"left in {parent}: {f.name}" for f in parent.iterdir()
@@ -120,13 +128,13 @@ class _Drill:
 
 @pytest.fixture(scope="module")
 def scenario(tmp_path_factory):
-    # the seed 000 sweep (gbt4970_sweep.yaml: its FMUs, gains, four cases), 6 speeds
+    # the seed 000 sweep (gbt4970_sweep.yaml: its FMUs, gains, six cases), 4 speeds
     tmp = tmp_path_factory.mktemp("drill")
     return write(tmp, "sweep.yaml", f"""\
         name: sweep
         extends: {ROOT / 'scenarios' / 'gbt4970_sweep.yaml'}
         sweep:
-          values: {{start: 10, stop: 60, step: 10}}
+          values: {{start: 10, stop: 55, step: 15}}
         """)
 
 
