@@ -13,12 +13,14 @@
 #                           commit the diff with the reason in the message)
 #   make bench  co-simulation timings side by side (bench/bench_cosim.py, docs/performance.md);
 #               needs the FMUs and gains of `make fmus`
+#   make fuzz-fmus  the long libFuzzer run of every FMU's FMI API (docs/fuzzing.md; FUZZ_SECONDS
+#               per FMU, default 600: ~50 min); `make test` runs a 12 s bounded run of each
 #   make fuzz-scenarios  a long Hypothesis run of the scenario-loader fuzzer (FUZZ_EXAMPLES,
 #               default 5000, about 10 min; docs/scenario-fuzzing.md)
 PYTHON ?= python
 DEPS_STAMP := build/.deps-installed
 
-.PHONY: deps fmus blocks gains test clean reproduce update-references bench fuzz-scenarios
+.PHONY: deps fmus blocks gains test clean reproduce update-references bench fuzz-fmus fuzz-scenarios
 
 deps: $(DEPS_STAMP)
 
@@ -55,6 +57,11 @@ clean:
 # Depends on the FMU builds only (not on recomputing the gains): run `make fmus` once first.
 bench: blocks
 	$(PYTHON) bench/bench_cosim.py $(BENCH_ARGS)
+
+# Long fuzz run (docs/fuzzing.md): the working corpus grows in build/fuzz/<Block>/corpus.
+FUZZ_SECONDS ?= 600
+fuzz-fmus: blocks
+	$(PYTHON) tests/fuzz/fuzz.py run --seconds $(FUZZ_SECONDS)
 
 # Long run of the scenario-loader fuzzer (tests/test_scenario_fuzz.py; `make test` runs 150
 # examples). Failing examples are kept in build/hypothesis and replayed first next time.

@@ -18,7 +18,7 @@ import yaml
 
 from .declarations import MODELS_DIR, DeclarationError
 
-__all__ = ["UNITS_FILE", "BASE_UNITS", "load_units", "convert", "choices"]
+__all__ = ["UNITS_FILE", "BASE_UNITS", "load_units", "convert", "choices", "mismatch"]
 
 UNITS_FILE = MODELS_DIR / "units.yaml"
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -126,3 +126,29 @@ def choices(declared: str | None, units: dict) -> list:
         if name != declared and all(u["base"].get(e, 0) == o["base"].get(e, 0) for e in BASE_UNITS):
             out.append(name)
     return out
+
+
+def mismatch(a: str | None, table_a: dict, b: str | None, table_b: dict) -> str | None:
+    """Why a value in unit ``a`` cannot be copied unchanged into a variable in unit ``b``, or None.
+
+    A connection copies the value and converts nothing. Compatible: either side without a unit
+    (FMI 2.0: not known, e.g. a generic port that takes any measurement), the same unit name, or
+    two units with the same base-unit exponents, factor and offset.
+
+    Parameters
+    ----------
+    a, b : str or None
+        Units of the source and the destination.
+    table_a, table_b : dict
+        Their unit tables (shape of :func:`load_units`).
+    """
+    if a is None or b is None or a == b:
+        return None
+    ua, ub = table_a.get(a), table_b.get(b)
+    if ua is None or ub is None or ua["base"] is None or ub["base"] is None:
+        return "a unit without a definition cannot be compared"
+    if any(ua["base"].get(e, 0) != ub["base"].get(e, 0) for e in BASE_UNITS):
+        return "different physical quantities"
+    if (ua["factor"], ua["offset"]) != (ub["factor"], ub["offset"]):
+        return "same quantity, different scale: a connection does not convert units"
+    return None

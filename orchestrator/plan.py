@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import read_model_description
 
-from models.units import convert
+from models.units import convert, mismatch
 
 from . import size as _size
 from .errors import Problem, ScenarioError
@@ -128,6 +128,11 @@ class ModelInfo:
             ``None`` when the unit is not known for this variable.
         """
         return convert(value, unit, var.unit, self.unit_table)
+
+    def unit_mismatch(self, var: VarInfo, other: "ModelInfo", ovar: VarInfo) -> str | None:
+        """Why a connection from ``var`` (of this model) to ``ovar`` (of ``other``) joins
+        incompatible units, or ``None`` (the rule of :func:`models.units.mismatch`)."""
+        return mismatch(var.unit, self.unit_table, ovar.unit, other.unit_table)
 
     def unit_choices(self, var: VarInfo) -> str:
         u = self.unit_table.get(var.unit) if var.unit else None
@@ -368,6 +373,9 @@ class _Resolver:
                 bad = True
             elif not bad and a.type != "Real":
                 self.add(path, f"{text}: only Real connections are supported, got {a.type}")
+                bad = True
+            elif not bad and (why := infos[si].unit_mismatch(a, infos[di], b)):
+                self.add(path, f"{text}: unit mismatch, source is {a.unit}, destination is {b.unit} ({why})")
                 bad = True
             key = (di, dv)
             if key in driven:

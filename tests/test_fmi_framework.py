@@ -17,6 +17,7 @@ import textwrap
 import pytest
 
 import fmi_host as H
+from fmi_host import expect_error
 from conftest import BUILDABLE, ROOT
 
 from models import declarations
@@ -25,30 +26,6 @@ VALGRIND = shutil.which("valgrind")
 #: built blocks with at least one Real input (tests that need one)
 WITH_INPUTS = [b for b in BUILDABLE
                if any(v.causality == "input" and v.type == "Real" for v in declarations.load(b).variables)]
-
-
-@pytest.fixture(scope="module")
-def hosts(fmu_path, tmp_path_factory):
-    cache = {}
-
-    def get(block):
-        if block not in cache:
-            cache[block] = H.RawFMU(fmu_path(block), unzipdir=tmp_path_factory.mktemp(block))
-        cache[block].log.clear()
-        return cache[block]
-    return get
-
-
-def expect_error(host, status, *fragments, name="inst"):
-    """``status`` is fmi2Error and a logStatusError message names the instance and the fragments."""
-    assert status == H.ERROR, (status, host.log)
-    msgs = [m for (n, s, cat, m) in host.log if s == H.ERROR and cat == "logStatusError"]
-    assert msgs, f"fmi2Error without a logged message; log = {host.log}"
-    last = msgs[-1]
-    assert last.startswith(f"[{name}] "), last
-    for f in fragments:
-        assert f in last, f"{f!r} not in {last!r}"
-    host.log.clear()
 
 
 def real_inputs(h):
@@ -201,17 +178,117 @@ def test_bad_step_size(hosts, block, step):
     h.fmi2FreeInstance(c)
 
 
+#: blocks whose outputs are functions of time alone (no state), with parameters that make them
+#: change with the last bit of the time: their outputs must be those at exactly t0 + k*h + h
+TIME_DRIVEN = {
+    "Road": {"profile": ("int", 4), "sine_amplitude": ("real", 0.05), "sine_frequency": ("real", 1000.0)},
+    "HubMotor": {"speed": ("real", 900.0), "e_r": ("real", 0.2)},
+}
+
+
+def _configured(h, block, name, start=0.0, stop=None):
+    """An instance in StepComplete at ``start``, with the block's TIME_DRIVEN parameters."""
+    c = h.instantiate(name)
+    for par, (kind, value) in TIME_DRIVEN.get(block, {}).items():
+        st = h.set_real(c, [par], [value]) if kind == "real" else h.set_int(c, [par], [value])
+        assert st == H.OK, h.log
+    assert h.fmi2SetupExperiment(c, 0, 0.0, start, stop is not None, stop or 0.0) == H.OK
+    assert h.fmi2EnterInitializationMode(c) == H.OK
+    assert h.fmi2ExitInitializationMode(c) == H.OK
+    return c
+
+
+def _outputs(h, c):
+    st, vals = h.get_real(c, h.names("output", "Real"))
+    assert st == H.OK
+    return vals
+
+
 @pytest.mark.parametrize("block", BUILDABLE)
-def test_time_is_set_not_accumulated_and_stop_time(hosts, block):
+@pytest.mark.parametrize("t0, step, n", [(0.0, 0.1, 10), (1.5, 0.1, 10)])
+def test_time_is_communication_point_plus_step(hosts, block, t0, step, n):
+    """After fmi2DoStep(tc, h) the FMU's time is exactly tc + h (FMI 2.0 sec. 4.2.2), never its
+    own running sum. The host passes tc_k = t0 + k*h, for which the running sum of h differs
+    from tc_k + h at several k (ten steps of 0.1: 0.9999999999999999 against 1.0), so an FMU that
+    accumulated its time (time += h) fails here, on its reported time and, for blocks driven by
+    time alone, on its outputs."""
     h = hosts(block)
-    c = h.ready(stop=0.3)
-    t = 0.0
-    for _ in range(3):                  # 0.1 + 0.1 + 0.1 != 0.3 in binary; must still reach 0.3
-        assert h.fmi2DoStep(c, t, 0.1, 0) == H.OK
-        t += 0.1
-    st, now = h.real_status(c)
-    assert st == H.OK and now == 0.30000000000000004 == t  # currentCommunicationPoint + h exactly
-    expect_error(h, h.fmi2DoStep(c, t, 0.1, 0), "would pass stopTime = 0.29999999999999999")
+    stop = t0 + n * step
+    c = _configured(h, block, "inst", t0, stop)
+    acc, differs = t0, 0
+    for k in range(n):
+        tc = t0 + k * step
+        assert h.fmi2DoStep(c, tc, step, 0) == H.OK, h.log
+        acc += step
+        differs += acc != tc + step
+        st, now = h.real_status(c)
+        assert st == H.OK and now == tc + step, (k, now, tc + step, acc)   # bit for bit
+    assert differs >= 4, "the sequence must separate t_k + h from the running sum"
+    if block in TIME_DRIVEN:
+        # outputs equal those of an instance stepped once to the same time, and differ from
+        # those at the running sum: the comparison sees the last bit of the time
+        one = _configured(h, block, "one", t0)
+        assert h.fmi2DoStep(one, t0, (tc + step) - t0, 0) == H.OK and h.real_status(one)[1] == tc + step
+        at_acc = _configured(h, block, "acc", t0)
+        assert h.fmi2DoStep(at_acc, t0, acc - t0, 0) == H.OK and h.real_status(at_acc)[1] == acc
+        assert _outputs(h, c) == _outputs(h, one)
+        assert _outputs(h, at_acc) != _outputs(h, one)
+        h.fmi2FreeInstance(one)
+        h.fmi2FreeInstance(at_acc)
+    # stopTime = t0 + n*h is reached: one more step would pass it
+    expect_error(h, h.fmi2DoStep(c, t0 + n * step, step, 0), "would pass stopTime")
+    h.fmi2FreeInstance(c)
+
+
+@pytest.mark.parametrize("block", BUILDABLE)
+def test_do_step_rejects_a_wrong_communication_point_after_many_steps(hosts, block):
+    """At t = 1 (after ten steps of 0.1): the previous point (a repeated step without
+    fmi2SetFMUstate) and a point 3e-9 away are refused naming both times; the running sum
+    0.9999999999999999 is the same point within the 1e-9 * max(1, |t|) tolerance."""
+    h = hosts(block)
+    for tc, ok in [(0.9, False), (1.0 + 3e-9, False), (1.0 - 3e-9, False), (0.9999999999999999, True),
+                   (1.0 + 5e-10, True)]:
+        c = h.ready()
+        for k in range(10):
+            assert h.fmi2DoStep(c, k * 0.1, 0.1, 0) == H.OK
+        st = h.fmi2DoStep(c, tc, 0.1, 0)
+        if ok:
+            assert st == H.OK and h.real_status(c)[1] == tc + 0.1
+        else:
+            expect_error(h, st, "fmi2DoStep", f"currentCommunicationPoint = {tc:.17g}", "time 1")
+        h.fmi2FreeInstance(c)
+
+
+@pytest.mark.parametrize("block", BUILDABLE)
+def test_step_to_a_non_finite_time_is_refused(hosts, block):
+    """DBL_MAX twice would end at t = inf (then sin(inf), wrap(inf) = NaN outputs): the second
+    step is refused (found by the fuzz harness, tests/fuzz/corpus/*/nonfinite-step-end*)."""
+    import sys as _sys
+    h = hosts(block)
+    c = h.ready()
+    big = _sys.float_info.max
+    st = h.fmi2DoStep(c, 0.0, big, 0)
+    if block in ("HalfCar", "QuarterCar"):      # exp(A h) overflows: the step itself fails
+        expect_error(h, st, "fmi2DoStep")
+    else:                                       # no dynamics over time: it reaches DBL_MAX
+        assert st == H.OK and h.real_status(c) == (H.OK, big)
+        expect_error(h, h.fmi2DoStep(c, big, big, 0), "fmi2DoStep", "ends at a time that is not finite")
+    h.fmi2FreeInstance(c)
+
+
+def test_output_overflow_is_an_error_not_inf(hosts):
+    """K = 2 times y = DBL_MAX overflows: fmi2GetReal answers fmi2Error naming the output,
+    never inf (found by the fuzz harness, tests/fuzz/corpus/Controller/overflow-gain-times-input)."""
+    import sys as _sys
+    h = hosts("Controller")
+    c = h.instantiate()
+    assert h.set_real(c, ["K[1,1]"], [2.0]) == H.OK
+    assert h.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == H.OK
+    assert h.fmi2EnterInitializationMode(c) == H.OK
+    assert h.fmi2ExitInitializationMode(c) == H.OK
+    assert h.set_real(c, ["y[1]"], [_sys.float_info.max]) == H.OK
+    expect_error(h, h.get_real(c, ["u[1]"])[0], "fmi2GetReal", "u[1] = inf: not finite",
+                 "inputs or parameters too large")
     h.fmi2FreeInstance(c)
 
 
@@ -479,6 +556,67 @@ def test_serialize_deserialize(hosts, block):
     h.fmi2FreeInstance(b)
 
 
+@pytest.mark.parametrize("block", BUILDABLE)
+def test_hostile_serialized_states_rejected(hosts, block):
+    """fmi2DeSerializeFMUstate refuses, with a message naming the reason, every byte vector that
+    is not a state this FMU wrote: corrupted anywhere (checksum), another format version, another
+    FMU's token, and forged vectors with a *valid* checksum whose content no instance can be in
+    (an instance state that does not exist, a non-finite time, a flag byte other than 0/1, a
+    declared variable outside its bounds). A valid state is restored bit for bit."""
+    import struct
+    h = hosts(block)
+    par = next(v.name for v in h.md.modelVariables if v.causality == "parameter" and v.type == "Real"
+               and v.variability == "fixed" and float(v.start) != 0.0)
+    vmin = h.var[par].min
+    a = h.instantiate("a")
+    # distinctive values, to find their bytes in the data whatever the struct layout
+    start, stop, pval = 0.123456789012345, 987.654321098765, float(h.var[par].start) * (1 + 2 ** -40)
+    assert h.set_real(a, [par], [pval]) == H.OK
+    assert h.fmi2SetupExperiment(a, 0, 0.0, start, 1, stop) == H.OK
+    _, s = h.get_state(a)
+    st, blob = h.serialize(a, s)
+    assert st == H.OK
+    h.free_state(a, s)
+    h.fmi2FreeInstance(a)
+    data = blob[H.STATE_HEADER.size:-8]
+    off = {name: data.index(struct.pack("<d", x)) for name, x in
+           (("startTime", start), ("stopTime", stop), ("par", pval))}
+    assert H.forge_state(blob) == blob                    # the checksum is FNV-1a as documented
+    b = h.instantiate("b")
+    cases = [
+        (blob[:100] + bytes([blob[100] ^ 1]) + blob[101:], "checksum mismatch"),
+        (blob[:-1] + bytes([blob[-1] ^ 0x80]), "checksum mismatch"),
+        (blob[:-1], "truncated"),
+        (blob + b"\0", "too long"),
+        (b"\0" * len(blob), "magic number"),
+        (H.forge_state(blob, header={"version": 1}), "format version 1, this FMU reads version 2"),
+        (H.forge_state(blob, header={"token": b"{00000000-0000-4000-8000-000000000000}"}),
+         "a state of another FMU or build"),
+        (H.forge_state(blob, data_patch=(0, struct.pack("<I", H.INSTANCE_STATE["Fatal"]))),
+         "instance state 64 is not one of the FMI states"),
+        (H.forge_state(blob, data_patch=(0, struct.pack("<I", 3))), "instance state 3"),
+        (H.forge_state(blob, data_patch=(off["startTime"], struct.pack("<d", math.nan))), "not all finite"),
+        (H.forge_state(blob, data_patch=(off["stopTime"], struct.pack("<d", -1.0))),
+         "stopTime = -1 is before startTime"),
+        (H.forge_state(blob, data_patch=(off["stopTime"] + 8, b"\x02")), "neither 0 nor 1"),
+        (H.forge_state(blob, data_patch=(off["par"], struct.pack("<d", math.inf))), f"{par} = inf: not finite"),
+    ]
+    if vmin is not None:
+        below = float(vmin) - 1.0
+        cases.append((H.forge_state(blob, data_patch=(off["par"], struct.pack("<d", below))),
+                      f"{par} = {below:.17g}: must be >"))
+    for bad, why in cases:
+        expect_error(h, h.deserialize(b, bad)[0], "fmi2DeSerializeFMUstate", why, name="b")
+        assert h.fmi2Reset(b) == H.OK
+    st, s2 = h.deserialize(b, blob)
+    assert st == H.OK
+    assert h.fmi2SetFMUstate(b, s2) == H.OK
+    st, blob2 = h.serialize(b, s2)
+    assert st == H.OK and blob2 == blob
+    h.free_state(b, s2)
+    h.fmi2FreeInstance(b)
+
+
 def test_state_of_another_fmu_rejected(hosts):
     others = [b for b in BUILDABLE if b != "Controller"]
     if not others:
@@ -665,7 +803,15 @@ def test_error_state_recovery_by_set_fmu_state(hosts, block):
     _, s = h.get_state(c)
     expect_error(h, h.fmi2DoStep(c, t + 1.0, 1e-3, 0), "fmi2DoStep")
     expect_error(h, h.fmi2DoStep(c, t, 1e-3, 0), "not allowed in state Error")
-    expect_error(h, h.get_state(c)[0], "fmi2GetFMUstate", "state Error")
+    # the call table allows saving (and serializing) a state in Error, "for debugging only":
+    # restoring it restores the Error state
+    st, e = h.get_state(c)
+    assert st == H.OK and e
+    st, blob = h.serialize(c, e)
+    assert st == H.OK and blob
+    assert h.fmi2SetFMUstate(c, e) == H.OK
+    expect_error(h, h.fmi2DoStep(c, t, 1e-3, 0), "not allowed in state Error")
+    assert h.free_state(c, e)[0] == H.OK
     assert h.fmi2SetFMUstate(c, s) == H.OK
     assert h.get_all(c)[1] == ref
     assert h.fmi2DoStep(c, t, 1e-3, 0) == H.OK

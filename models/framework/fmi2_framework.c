@@ -8,11 +8,12 @@
  * the host's callbacks and memory functions, and the fmi2XXX signatures.
  *
  * State machine: every API function has a mask of the instance states it may be called in
- * (FMI 2.0 sec. 4.2.4, as in the Modelica Reference-FMUs). A call outside its mask, or any call
+ * (the call table of FMI 2.0.4 sec. 4.2.4). A call outside its mask, or any call
  * that ends with fmi2Error, logs a message naming the function and the state and puts the
- * instance into STATE_ERROR, where only getters, status queries, fmi2SetFMUstate (restore a state
- * saved earlier, FMI 2.0 sec. 2.1.3), fmi2FreeFMUstate, fmi2SetDebugLogging, fmi2Reset and
- * fmi2FreeInstance are accepted.
+ * instance into STATE_ERROR, where the table accepts the getters, the six FMU-state functions
+ * (restore a state saved earlier, FMI 2.0 sec. 2.1.3), fmi2GetDirectionalDerivative,
+ * fmi2GetRealOutputDerivatives, fmi2SetDebugLogging, fmi2Reset and fmi2FreeInstance (not the
+ * fmi2GetXXXStatus functions).
  *
  * Logging: messages go to the host's logger with the category name; the text starts with
  * "[instanceName] function: ". Errors (logStatusError) are always passed to the logger, so every
@@ -35,11 +36,15 @@
 
 #define ALL_STATES (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | \
                     STATE_STEP_FAILED | STATE_TERMINATED | STATE_ERROR)
-#define NOT_ERROR (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | \
-                   STATE_STEP_FAILED | STATE_TERMINATED)
 
+/* The FMI 2.0 call table of the Co-Simulation slave (FMI 2.0.4 sec. 4.2.4), column by column:
+ * Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error. (stepInProgress
+ * and stepCanceled never occur: steps are synchronous; fatal is never entered: no call returns
+ * fmi2Fatal.) Table cells with a footnote ("1"/"3"/"6": only some variables; "7"/"8": values for
+ * debugging only) are allowed here; the variable conditions are in the generated setters.
+ * tests/test_fmi_call_table.py checks every reachable cell against the printed table. */
 #define MASK_SetDebugLogging ALL_STATES
-#define MASK_FreeInstance (ALL_STATES | STATE_FATAL)
+#define MASK_FreeInstance (ALL_STATES | STATE_FATAL) /* void: freed even where the table is silent */
 #define MASK_SetupExperiment STATE_INSTANTIATED
 #define MASK_EnterInitializationMode STATE_INSTANTIATED
 #define MASK_ExitInitializationMode STATE_INITIALIZATION_MODE
@@ -48,19 +53,20 @@
 #define MASK_Get (STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | STATE_STEP_FAILED | \
                   STATE_TERMINATED | STATE_ERROR)
 #define MASK_Set (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE)
-#define MASK_GetFMUstate NOT_ERROR
+#define MASK_GetFMUstate ALL_STATES
 #define MASK_SetFMUstate ALL_STATES
 #define MASK_FreeFMUstate ALL_STATES
-#define MASK_SerializedFMUstateSize NOT_ERROR
-#define MASK_SerializeFMUstate NOT_ERROR
-#define MASK_DeSerializeFMUstate NOT_ERROR
+#define MASK_SerializedFMUstateSize ALL_STATES
+#define MASK_SerializeFMUstate ALL_STATES
+#define MASK_DeSerializeFMUstate ALL_STATES
 #define MASK_GetDirectionalDerivative (STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE | \
-                                       STATE_STEP_FAILED | STATE_TERMINATED)
+                                       STATE_STEP_FAILED | STATE_TERMINATED | STATE_ERROR)
 #define MASK_SetRealInputDerivatives (STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE)
-#define MASK_GetRealOutputDerivatives (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED)
+#define MASK_GetRealOutputDerivatives (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED | \
+                                       STATE_ERROR)
 #define MASK_DoStep STATE_STEP_COMPLETE
 #define MASK_CancelStep 0u /* only while an asynchronous step is pending: never here */
-#define MASK_GetStatus (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED | STATE_ERROR)
+#define MASK_GetStatus (STATE_STEP_COMPLETE | STATE_STEP_FAILED | STATE_TERMINATED) /* not Error */
 
 /* ------------------------------------------------------------------ host callbacks */
 
@@ -365,8 +371,8 @@ fmi2Status fmi2CancelStep(fmi2Component c)
 {
     ModelInstance *m = (ModelInstance *)c;
     if (!m) return fmi2Error;
-    return fmu_fail(m, "fmi2CancelStep", "no asynchronous step is pending (this FMU never returns fmi2Pending); "
-                    "not allowed in state %s", fmu_state_name(m->state));
+    return fmu_fail(m, "fmi2CancelStep", "not allowed in state %s (no asynchronous step is pending: this "
+                    "FMU never returns fmi2Pending)", fmu_state_name(m->state));
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)

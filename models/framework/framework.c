@@ -207,8 +207,13 @@ fmi2Status fmu_refresh_outputs(ModelInstance *m, const char *fn)
     }
     if (m->outputsDirty && (m->state & (STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE |
                                         STATE_STEP_FAILED | STATE_TERMINATED))) {
+        char why[160];
         model_outputs(m, m->time);
         m->outputsDirty = false;
+        /* an overflow (e.g. a huge gain times a huge input) must not reach the host as inf/NaN */
+        if (cfg_check_data(&m->d, why, sizeof why))
+            return fmu_fail(m, fn, "at t = %g the model's outputs are not valid: %s (inputs or parameters "
+                            "too large?)", m->time, why);
     }
     return s;
 }
@@ -255,6 +260,8 @@ fmi2Status fmu_do_step(ModelInstance *m, const char *fn, double t, double h)
                         t, m->time);
     if (!isfinite(h) || !(h > 0.0))
         return fmu_fail(m, fn, "communicationStepSize = %g must be finite and > 0", h);
+    if (!isfinite(t + h))
+        return fmu_fail(m, fn, "the step from t = %g with h = %g ends at a time that is not finite", t, h);
     if (m->stopTimeDefined && t + h > m->stopTime + tolerance(m->stopTime))
         return fmu_fail(m, fn, "step to t = %.17g would pass stopTime = %.17g", t + h, m->stopTime);
     s = model_step(m, t, h);
@@ -289,28 +296,102 @@ fmi2Status fmu_no_variables_of_type(ModelInstance *m, const char *fn, const char
 
 /* ------------------------------------------------------------------ FMU state */
 
+/* An FMU state (in memory, from GetFMUstate or DeSerializeFMUstate): a header naming the FMU that
+ * made it and a copy of the instance's plain-data tail.
+ * Serialized: the same header and data, then a 64-bit FNV-1a checksum of both, so that a
+ * truncated, corrupted or foreign byte vector is refused before any of it is used; a byte vector
+ * that passes the checksum is then checked field by field (instance state, times, flags, and every
+ * declared variable by the generated cfg_check_data). The format is this build's memory layout:
+ * it moves between instances of one FMU binary, not between platforms. */
 #define FMU_STATE_MAGIC 0x464d5553u /* "FMUS" */
+#define FMU_STATE_VERSION 2u        /* 1 was the layout without version field and checksum */
 
 typedef struct {
     uint32_t magic;
-    uint32_t size;                 /* FMU_STATE_SIZE of the FMU that made it */
+    uint32_t version;
+    uint64_t size;                 /* FMU_STATE_SIZE of the FMU that made it */
     char token[64];                /* INSTANTIATION_TOKEN of the FMU that made it */
+} StateHeader;
+
+typedef struct {
+    StateHeader h;
     unsigned char data[FMU_STATE_SIZE];
 } FmuStateCopy;
 
+#define SERIALIZED_SIZE (sizeof(StateHeader) + FMU_STATE_SIZE + sizeof(uint64_t))
+
+/* state_data_problem reads the two enums of the state as these integer types */
+typedef char instance_state_is_unsigned_sized[sizeof(InstanceState) == sizeof(unsigned) ? 1 : -1];
+typedef char status_is_int_sized[sizeof(fmi2Status) == sizeof(int) ? 1 : -1];
+
+static void header_fill(StateHeader *h)
+{
+    memset(h, 0, sizeof *h);
+    h->magic = FMU_STATE_MAGIC;
+    h->version = FMU_STATE_VERSION;
+    h->size = (uint64_t)FMU_STATE_SIZE;
+    strncpy(h->token, INSTANTIATION_TOKEN, sizeof h->token - 1);
+}
+
 static bool state_copy_ok(const FmuStateCopy *s)
 {
-    return s && s->magic == FMU_STATE_MAGIC && s->size == (uint32_t)FMU_STATE_SIZE &&
-           strncmp(s->token, INSTANTIATION_TOKEN, sizeof s->token) == 0;
+    return s && s->h.magic == FMU_STATE_MAGIC && s->h.version == FMU_STATE_VERSION &&
+           s->h.size == (uint64_t)FMU_STATE_SIZE && strncmp(s->h.token, INSTANTIATION_TOKEN, sizeof s->h.token) == 0;
 }
 
 static void state_copy_fill(FmuStateCopy *s, const ModelInstance *m)
 {
-    s->magic = FMU_STATE_MAGIC;
-    s->size = (uint32_t)FMU_STATE_SIZE;
-    memset(s->token, 0, sizeof s->token);
-    strncpy(s->token, INSTANTIATION_TOKEN, sizeof s->token - 1);
+    header_fill(&s->h);
     memcpy(s->data, (const char *)m + FMU_STATE_OFFSET, FMU_STATE_SIZE);
+}
+
+static uint64_t checksum(const unsigned char *p, size_t n)
+{
+    uint64_t h = 0xcbf29ce484222325ull; /* 64-bit FNV-1a */
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 0x100000001b3ull;
+    }
+    return h;
+}
+
+/* The byte of `field` in the FMU-state data (bool fields are read as bytes: a forged value
+ * other than 0/1 must be refused, not loaded as a bool). */
+#define STATE_BYTE(data, field) ((data)[offsetof(ModelInstance, field) - FMU_STATE_OFFSET])
+
+/* Why the deserialized data (checksum already verified) cannot be a state of this FMU, or NULL.
+ * `tmp` is a scratch instance the data is copied into, so that its fields are read aligned. */
+static const char *state_data_problem(ModelInstance *tmp, const unsigned char *data, char *why, size_t n)
+{
+    unsigned st;
+    int ls;
+    memcpy((char *)tmp + FMU_STATE_OFFSET, data, FMU_STATE_SIZE);
+    memcpy(&st, (const char *)tmp + offsetof(ModelInstance, state), sizeof st);
+    if (st != STATE_INSTANTIATED && st != STATE_INITIALIZATION_MODE && st != STATE_STEP_COMPLETE &&
+        st != STATE_STEP_FAILED && st != STATE_TERMINATED && st != STATE_ERROR) {
+        snprintf(why, n, "instance state %u is not one of the FMI states", st);
+        return why;
+    }
+    if (STATE_BYTE(data, stopTimeDefined) > 1 || STATE_BYTE(data, paramsDirty) > 1 ||
+        STATE_BYTE(data, outputsDirty) > 1)
+        return "a flag (stopTimeDefined, paramsDirty, outputsDirty) is neither 0 nor 1";
+    if (!isfinite(tmp->startTime) || !isfinite(tmp->stopTime) || !isfinite(tmp->time)) {
+        snprintf(why, n, "startTime = %g, stopTime = %g, time = %g: not all finite", tmp->startTime,
+                 tmp->stopTime, tmp->time);
+        return why;
+    }
+    if (tmp->stopTimeDefined && tmp->stopTime < tmp->startTime) {
+        snprintf(why, n, "stopTime = %g is before startTime = %g", tmp->stopTime, tmp->startTime);
+        return why;
+    }
+    memcpy(&ls, (const char *)tmp + offsetof(ModelInstance, lastStepStatus), sizeof ls);
+    if (ls < (int)fmi2OK || ls > (int)fmi2Pending) {
+        snprintf(why, n, "last step status %d is not a status code", ls);
+        return why;
+    }
+    if (cfg_check_data(&tmp->d, why, n)) return why;
+    return NULL;
 }
 
 fmi2Status fmu_get_state(ModelInstance *m, const char *fn, void **FMUstate)
@@ -340,7 +421,7 @@ fmi2Status fmu_free_state(ModelInstance *m, const char *fn, void **FMUstate)
     if (!*FMUstate) return fmi2OK;
     if (!state_copy_ok((const FmuStateCopy *)*FMUstate))
         return fmu_fail(m, fn, "*FMUstate is not a state of this FMU");
-    ((FmuStateCopy *)*FMUstate)->magic = 0;
+    ((FmuStateCopy *)*FMUstate)->h.magic = 0;
     fmu_free(m, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
@@ -352,38 +433,76 @@ fmi2Status fmu_serialized_state_size(ModelInstance *m, const char *fn, const voi
     if (!size) return fmu_fail(m, fn, "size pointer is NULL");
     if (!state_copy_ok((const FmuStateCopy *)FMUstate))
         return fmu_fail(m, fn, "FMUstate is NULL or not a state of this FMU");
-    *size = sizeof(FmuStateCopy);
+    *size = SERIALIZED_SIZE;
     return fmi2OK;
 }
 
 fmi2Status fmu_serialize_state(ModelInstance *m, const char *fn, const void *FMUstate,
                                void *bytes, size_t size)
 {
-    if (!state_copy_ok((const FmuStateCopy *)FMUstate))
-        return fmu_fail(m, fn, "FMUstate is NULL or not a state of this FMU");
+    const FmuStateCopy *s = (const FmuStateCopy *)FMUstate;
+    unsigned char *out = (unsigned char *)bytes;
+    uint64_t sum;
+    if (!state_copy_ok(s)) return fmu_fail(m, fn, "FMUstate is NULL or not a state of this FMU");
     if (!bytes) return fmu_fail(m, fn, "serializedState is NULL");
-    if (size != sizeof(FmuStateCopy))
+    if (size != SERIALIZED_SIZE)
         return fmu_fail(m, fn, "size = %lu, expected %lu (the serialized state size)",
-                        (unsigned long)size, (unsigned long)sizeof(FmuStateCopy));
-    memcpy(bytes, FMUstate, sizeof(FmuStateCopy));
+                        (unsigned long)size, (unsigned long)SERIALIZED_SIZE);
+    memcpy(out, &s->h, sizeof s->h);
+    memcpy(out + sizeof s->h, s->data, FMU_STATE_SIZE);
+    sum = checksum(out, sizeof s->h + FMU_STATE_SIZE);
+    memcpy(out + sizeof s->h + FMU_STATE_SIZE, &sum, sizeof sum);
     return fmi2OK;
+}
+
+/* Copy of at most 63 bytes of a foreign token, non-printable bytes as '?', for a message. */
+static void printable_token(const char *in, char out[64])
+{
+    size_t i;
+    for (i = 0; i < 63 && in[i]; i++) out[i] = (in[i] >= 0x20 && in[i] < 0x7f) ? in[i] : '?';
+    out[i] = '\0';
 }
 
 fmi2Status fmu_deserialize_state(ModelInstance *m, const char *fn, const void *bytes,
                                  size_t size, void **FMUstate)
 {
-    FmuStateCopy tmp, *s;
+    const unsigned char *in = (const unsigned char *)bytes;
+    StateHeader h;
+    uint64_t sum;
+    FmuStateCopy *s;
+    ModelInstance *tmp;
+    const char *problem;
+    char why[256], tok[64];
     if (!bytes || !FMUstate) return fmu_fail(m, fn, "serializedState or FMUstate is NULL");
-    if (size != sizeof(FmuStateCopy))
-        return fmu_fail(m, fn, "size = %lu, expected %lu: not a serialized state of %s", (unsigned long)size,
-                        (unsigned long)sizeof(FmuStateCopy), MODEL_IDENTIFIER);
-    memcpy(&tmp, bytes, sizeof tmp);
-    if (!state_copy_ok(&tmp))
-        return fmu_fail(m, fn, "the byte vector is not a serialized state of this FMU (magic, size or "
-                        "instantiation token differ)");
+    if (size != SERIALIZED_SIZE)
+        return fmu_fail(m, fn, "size = %lu bytes, expected %lu: not a serialized state of %s (%s)",
+                        (unsigned long)size, (unsigned long)SERIALIZED_SIZE, MODEL_IDENTIFIER,
+                        size < SERIALIZED_SIZE ? "truncated?" : "too long");
+    memcpy(&h, in, sizeof h);
+    if (h.magic != FMU_STATE_MAGIC)
+        return fmu_fail(m, fn, "the byte vector does not start with the FMU-state magic number: not a "
+                        "serialized state of %s", MODEL_IDENTIFIER);
+    if (h.version != FMU_STATE_VERSION)
+        return fmu_fail(m, fn, "serialized-state format version %u, this FMU reads version %u",
+                        (unsigned)h.version, (unsigned)FMU_STATE_VERSION);
+    if (h.size != (uint64_t)FMU_STATE_SIZE || strncmp(h.token, INSTANTIATION_TOKEN, sizeof h.token) != 0) {
+        printable_token(h.token, tok);
+        return fmu_fail(m, fn, "a state of another FMU or build (instantiation token '%s', state size %llu; "
+                        "this is %s, token '%s', size %lu)", tok, (unsigned long long)h.size,
+                        MODEL_IDENTIFIER, INSTANTIATION_TOKEN, (unsigned long)FMU_STATE_SIZE);
+    }
+    memcpy(&sum, in + sizeof h + FMU_STATE_SIZE, sizeof sum);
+    if (sum != checksum(in, sizeof h + FMU_STATE_SIZE))
+        return fmu_fail(m, fn, "checksum mismatch: the byte vector was corrupted after it was serialized");
+    tmp = (ModelInstance *)fmu_calloc(m, 1, sizeof(ModelInstance));
+    if (!tmp) return fmu_fail(m, fn, "out of memory");
+    problem = state_data_problem(tmp, in + sizeof h, why, sizeof why);
+    fmu_free(m, tmp);
+    if (problem) return fmu_fail(m, fn, "not a valid state of %s: %s", MODEL_IDENTIFIER, problem);
     s = (FmuStateCopy *)fmu_calloc(m, 1, sizeof(FmuStateCopy));
     if (!s) return fmu_fail(m, fn, "out of memory");
-    memcpy(s, &tmp, sizeof tmp);
+    memcpy(&s->h, &h, sizeof h);
+    memcpy(s->data, in + sizeof h, FMU_STATE_SIZE);
     *FMUstate = s;
     return fmi2OK;
 }

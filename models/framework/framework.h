@@ -169,8 +169,10 @@ fmi2Status fmu_do_step(ModelInstance *m, const char *fn, double t, double h);
  * the value reference (and its real type when it exists). */
 fmi2Status fmu_no_variables_of_type(ModelInstance *m, const char *fn, const char *type,
                                     const fmi2ValueReference vr[], size_t nvr);
-/* FMU state: a copy of the plain-data part with a magic number, its size and the
- * instantiation token; anything else is rejected. */
+/* FMU state: a copy of the plain-data part with a header (magic number, format version, size,
+ * instantiation token); anything else is rejected. Serialized with a 64-bit FNV-1a checksum;
+ * deserialized bytes are checked (size, magic, version, token, checksum, then the content:
+ * instance state, times, flags, declared variables) before any of them is used. */
 fmi2Status fmu_get_state(ModelInstance *m, const char *fn, void **FMUstate);
 fmi2Status fmu_set_state(ModelInstance *m, const char *fn, const void *FMUstate);
 fmi2Status fmu_free_state(ModelInstance *m, const char *fn, void **FMUstate);
@@ -228,6 +230,12 @@ fmi2Status cfg_get_boolean(ModelInstance *m, fmi2ValueReference vr, fmi2Boolean 
 fmi2Status cfg_set_real(ModelInstance *m, fmi2ValueReference vr, fmi2Real value);
 fmi2Status cfg_set_integer(ModelInstance *m, fmi2ValueReference vr, fmi2Integer value);
 fmi2Status cfg_set_boolean(ModelInstance *m, fmi2ValueReference vr, fmi2Boolean value);
+/* Check a ModelData as the setters would: every declared Real finite and within its bounds,
+ * Integers within their bounds, Booleans 0 or 1 (internal fields are not checked). Used on a
+ * deserialized FMU state (whose checksum protects the internal fields) and after model_outputs
+ * (an overflow is an error, not an inf handed to the host). Returns 0 if it passes, else 1 with
+ * the first problem ("m_s = nan: not finite") written to why[0..n-1]. */
+int cfg_check_data(const ModelData *d, char *why, size_t n);
 /* FMI name ("K[1,2]") of a value reference and its type ("Real"/"Integer"/"Boolean") through
  * *type (may be NULL); NULL if the value reference does not exist. */
 const char *cfg_variable_name(fmi2ValueReference vr, const char **type);
