@@ -3,4 +3,5 @@ import sys
 
 from .cli import main
 
-sys.exit(main())
+# the command line process: plots may be drawn by renderer processes beside the simulation
+sys.exit(main(background_plots=True))

@@ -73,12 +73,17 @@ def _parser():
     return p
 
 
-def main(argv=None) -> int:
+def main(argv=None, background_plots=False) -> int:
     """Entry point.
 
     Parameters
     ----------
     argv : list of str, optional
+    background_plots : bool
+        ``run``: draw the plots in renderer processes started now, beside the validation and
+        the simulation (:mod:`orchestrator.render`; forks this process, so only for the
+        command-line process, ``python -m orchestrator``). Default: draw them in this
+        process. The PNGs are the same either way.
 
     Returns
     -------
@@ -88,6 +93,24 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "export-ssp":
         return _export_ssp(args)
+    renderer = None
+    if background_plots and args.command == "run" and not args.no_plots:
+        from .render import start
+        renderer = start()          # before numpy and fmpy: its imports overlap with ours
+    code = EXIT_SIM
+    try:
+        code = _main(args, renderer)
+        return code
+    finally:
+        if renderer is not None:
+            if code == EXIT_OK:
+                renderer.close()
+            else:
+                renderer.abandon()
+
+
+def _main(args, renderer) -> int:
+    """:func:`main` after parsing: validate, then run or report (exit code)."""
     from .plan import validate
     try:
         scen, plans = validate(args.scenario, getattr(args, "out", None))
@@ -136,7 +159,7 @@ def main(argv=None) -> int:
         out = execute(scen, plans, jobs=args.jobs, quiet=args.quiet,
                       timeseries=args.timeseries, decimate=args.decimate,
                       plots=not args.no_plots, loop="python" if args.python_loop else None,
-                      dask=args.dask, record_every=args.record_every)
+                      dask=args.dask, record_every=args.record_every, renderer=renderer)
     except ScenarioError as e:
         print(e.report(), file=sys.stderr)
         return EXIT_INPUT
@@ -165,7 +188,7 @@ def _export_ssp(args) -> int:
 
 
 def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None, plots=True,
-            loop=None, dask=None, record_every=1):
+            loop=None, dask=None, record_every=1, renderer=None):
     """Run a validated scenario and write its results.
 
     Parameters
@@ -186,6 +209,8 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
         Dask scheduler address: run on that cluster instead of the local process pool.
     record_every : int
         Record every n-th communication point (1 = all).
+    renderer : orchestrator.render.Renderer, optional
+        Draw the plots there, while this process writes the other files (default: here).
 
     Returns
     -------
@@ -194,30 +219,29 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
     """
     from . import results as R
     from .plan import sweep_plans
+    from .render import Inline
     from .sweep import run_many
 
     outdir = Path(scen.output_dir)
     t0 = time.perf_counter()
     dec = decimate or scen.decimate
     files = []
+    plotter = renderer or Inline()
     if scen.sweep is None:
         runs = run_many(plans, jobs=jobs, progress=not quiet, keep_series=True, decimate=1,
                         desc=scen.name, loop=loop, dask=dask, limits=scen.limits,
                         record_every=record_every)
-        # all runs succeeded: write
+        # all runs succeeded: write (the plot first: a renderer draws it meanwhile)
+        if plots:
+            plotter.submit("time_histories_figure", outdir / "time_histories.png",
+                           [(p.label, t, p.record_names, p.record_units, v)
+                            for p, (m, (t, v)) in zip(plans, runs)],
+                           [str(r) for r in scen.plot_time], [R.violations(m) for m, _ in runs])
         meta = R.case_metrics_json(scen, plans, runs)
-        series = []
         for p, (m, (t, v)) in zip(plans, runs):
             files.append(R.atomic_write(outdir / f"{p.case}.csv",
                                         R.csv_text(t, p.record_names, v)))
-            series.append((p.label, t, p.record_names, p.record_units, v))
         files.append(R.write_json(outdir / "metrics.json", meta))
-        if plots:
-            f = R.plot_time_histories(outdir / "time_histories.png", series,
-                                      [str(r) for r in scen.plot_time],
-                                      [R.violations(m) for m, _ in runs])
-            if f:
-                files.append(f)
         table = R.summary_table([(p.label, meta["cases"][p.case]["metrics"]) for p in plans],
                                 [n for n in plans[0].record_names])
         lim_text = R.violations_summary([(p.label, meta["cases"][p.case]["metrics"])
@@ -241,17 +265,16 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
                                                 R.csv_text(t, allp[k].record_names, vals)))
                     k += 1
         meta, per_case = R.sweep_metrics_json(scen, plans, [m for m, _ in runs])
-        files.append(R.write_json(outdir / "metrics.json", meta))
         if plots:
-            f = R.plot_sweep(outdir / "sweep_indices.png", sw.name, sw.unit, per_case,
-                             [str(r) for r in scen.plot_sweep], index=scen.plot_metric)
-            if f:
-                files.append(f)
+            plotter.submit("sweep_figure", outdir / "sweep_indices.png", sw.name, sw.unit,
+                           per_case, [str(r) for r in scen.plot_sweep], scen.plot_metric)
+        files.append(R.write_json(outdir / "metrics.json", meta))
         table = R.sweep_summary_table(per_case, list(plans[0].record_names),
                                       sw.name, scen.plot_metric)
         lim_text = R.sweep_violations_summary(per_case, sw.name, sw.unit)
         if lim_text:
             table += "\n\n" + lim_text
+    files += plotter.wait()
     dt = time.perf_counter() - t0
     if not quiet:
         print(table)

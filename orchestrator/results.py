@@ -195,30 +195,242 @@ def csv_text(time, names, values) -> str:
 
 
 # --------------------------------------------------------------------------- plots
+#: Resolution of the PNG plots (dots per inch) and the size of one panel (inches).
+PLOT_DPI = 110
+PANEL_SIZE = (6.0, 2.6)
+#: Space around and between the panels: tight_layout's default, 1.08 x the 10 pt font size.
+_PAD_PT = 1.08 * 10.0
+#: Space between the figure note and the panels' x labels above it (inches).
+_NOTE_GAP = 0.05
+
+
 def _pretty(name, unit):
     return f"{name} [{unit}]" if unit and unit != "1" else (f"{name} [-]" if unit == "1" else name)
 
 
-def _panels(n):
-    """``(pyplot, figure, axes)``: n panels on two columns (one for a single panel)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    ncol = 2 if n > 1 else 1
-    nrow = (n + ncol - 1) // ncol
-    fig, axes = plt.subplots(nrow, ncol, figsize=(6.0 * ncol, 2.6 * nrow), squeeze=False)
-    for ax in list(axes.flat)[n:]:
-        ax.set_visible(False)
-    return plt, fig, axes
+class PanelFigure:
+    """n panels on two columns (one for a single panel), drawn without pyplot.
+
+    A bare :class:`matplotlib.figure.Figure` on an Agg canvas (no pyplot import, no global
+    figure manager, nothing to close), laid out by :meth:`layout` from the text the panels
+    show instead of ``tight_layout`` (which lays the whole figure out once more to measure
+    it), drawn once. A renderer process can draw one column only (:meth:`only_column`); two
+    such halves compose to the whole figure pixel for pixel (:func:`compose`).
+
+    Parameters
+    ----------
+    n : int
+        Number of panels.
+
+    Attributes
+    ----------
+    fig : matplotlib.figure.Figure
+    axes : ndarray of Axes, shape (rows, columns)
+        The panels in reading order are ``axes.flat[:n]``; the others are hidden.
+    n : int
+    note : matplotlib.text.Text or None
+        The figure note below the panels (:meth:`layout`).
+    """
+
+    def __init__(self, n):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        ncol = 2 if n > 1 else 1
+        nrow = (n + ncol - 1) // ncol
+        self.n = n
+        self.fig = Figure(figsize=(PANEL_SIZE[0] * ncol, PANEL_SIZE[1] * nrow), dpi=PLOT_DPI)
+        FigureCanvasAgg(self.fig)
+        self.axes = self.fig.subplots(nrow, ncol, squeeze=False)
+        for ax in list(self.axes.flat)[n:]:
+            ax.set_visible(False)
+        self.note = None
+        self._split = None
+
+    def layout(self, note=""):
+        """Place the panels as ``tight_layout`` does, from their text, and add the note.
+
+        The only decorations outside a panel are its title (above), x tick labels and x label
+        (below), y tick labels (left) and the overhang of the outer x tick labels (sides).
+        Each is measured with the canvas's text metrics: titles and labels as set, tick labels
+        as the locator and formatter give them at the current limits. Margins and gaps are
+        then computed as ``matplotlib._tight_layout._auto_adjust_subplotpars`` does (padding
+        1.08 x the 10 pt font size around and between the panels); the note (7 pt, left
+        aligned) goes below the panels. Call once, after every panel is drawn into.
+
+        Parameters
+        ----------
+        note : str, optional
+            Figure note below the panels ('' = none).
+        """
+        import matplotlib as mpl
+        import numpy as np
+        from matplotlib.font_manager import FontProperties
+        r = self.fig.canvas.get_renderer()
+        dpi = self.fig.dpi
+        W, H = self.fig.get_size_inches()
+        nrow, ncol = self.axes.shape
+        pad = _PAD_PT / 72.0
+
+        try:        # the cache the draw uses (keyed by renderer, text, font): measured once
+            from matplotlib.text import _get_text_metrics_with_cache as metrics
+        except ImportError:  # pragma: no cover - other matplotlib versions
+            def metrics(r, s, prop, ismath, dpi):
+                return r.get_text_width_height_descent(s, prop, ismath=ismath)
+
+        def width(s, prop):
+            return metrics(r, s, prop, _is_math(s), dpi)[0] / dpi
+
+        def text_h(t):
+            return t.get_window_extent(r).height / dpi if t.get_text() else 0.0
+
+        def ticks(axis):
+            """(tick length + pad [in], label font, [(position in [0, 1], label width [in])])"""
+            kw = axis.get_tick_params()
+            a = axis.axis_name
+            length = kw.get("length", mpl.rcParams[f"{a}tick.major.size"])
+            tpad = kw.get("pad", mpl.rcParams[f"{a}tick.major.pad"])
+            prop = FontProperties(size=kw.get("labelsize", mpl.rcParams[f"{a}tick.labelsize"]))
+            lo, hi = sorted(axis.get_view_interval())
+            tol = 1e-10 * (hi - lo)
+            locs = [x for x in axis.get_majorticklocs() if lo - tol <= x <= hi + tol]
+            labels = axis.get_major_formatter().format_ticks(locs)
+            span = hi - lo if hi > lo else 1.0
+            return ((length + tpad) / 72.0, prop,
+                    [((x - lo) / span, width(s, prop)) for x, s in zip(locs, labels) if s])
+
+        panels = []     # (row, col, left, top, bottom, x tick labels)
+        for k, ax in enumerate(self.axes.flat):
+            if not ax.get_visible():
+                continue
+            ylen, _, ylab = ticks(ax.yaxis)
+            xlen, xprop, xlab = ticks(ax.xaxis)
+            line_h = metrics(r, "lp", xprop, False, dpi)[1] / dpi
+            xl = ax.xaxis.label
+            bottom = xlen + (line_h if xlab else 0.0) + \
+                ((ax.xaxis.labelpad / 72.0 + text_h(xl)) if xl.get_text() else 0.0)
+            # the title's baseline is titlepad above the panel: its descent lies inside the pad
+            descent = metrics(r, "lp", ax.title.get_fontproperties(), False, dpi)[2] / dpi
+            top = (mpl.rcParams["axes.titlepad"] / 72.0 + text_h(ax.title) - descent
+                   if ax.title.get_text() else 0.0)
+            left = ylen + max([w for _, w in ylab] or [0.0])
+            panels.append((k // ncol, k % ncol, left, top, bottom, xlab))
+
+        if note:
+            self.note = self.fig.text(0.01, 0.005, note, fontsize=7, va="bottom", ha="left")
+        note_h = text_h(self.note) + 0.005 * H if note else 0.0
+        axw = W / ncol                  # first pass: the overhang of x labels needs the width
+        for _ in range(2):
+            hsp = np.zeros((nrow, ncol + 1))
+            vsp = np.zeros((nrow + 1, ncol))
+            right0 = 0.0                # the overhang of column 0 into the gap
+            for i, j, left, top, bottom, xlab in panels:
+                # an x tick label centred at fraction f of the width overhangs by w/2 - f axw
+                # on the left and f axw + w/2 - axw on the right
+                xl_over = max([0.5 * w - f * axw for f, w in xlab] or [0.0])
+                xr_over = max([f * axw + 0.5 * w - axw for f, w in xlab] or [0.0])
+                hsp[i, j] += max(left, xl_over)
+                hsp[i, j + 1] += max(xr_over, 0.0)
+                if j == 0:
+                    right0 = max(right0, xr_over)
+                vsp[i, j] += top
+                vsp[i + 1, j] += bottom
+            left_m = hsp[:, 0].max() + pad
+            right_m = hsp[:, -1].max() + pad
+            top_m = vsp[0, :].max() + pad
+            bottom_m = vsp[-1, :].max() + (max(pad, note_h + _NOTE_GAP) if note else pad)
+            gap_w = hsp[:, 1:-1].max() + pad if ncol > 1 else 0.0
+            gap_h = vsp[1:-1, :].max() + pad if nrow > 1 else 0.0
+            axw = (W - left_m - right_m - gap_w * (ncol - 1)) / ncol
+        axh = (H - top_m - bottom_m - gap_h * (nrow - 1)) / nrow
+        kw = dict(left=left_m / W, right=1 - right_m / W, bottom=bottom_m / H, top=1 - top_m / H)
+        if ncol > 1:
+            kw["wspace"] = gap_w / axw
+        if nrow > 1:
+            kw["hspace"] = gap_h / axh
+        self.fig.subplots_adjust(**kw)
+        if ncol > 1:
+            # the middle of the free space between the columns: left of it only column 0
+            # draws, right of it only column 1 (compose checks it)
+            right_of_0 = left_m + axw + right0
+            left_1 = max([p[2] for p in panels if p[1] == 1] or [0.0])
+            self._split = int(round(0.5 * (right_of_0 + left_m + axw + gap_w - left_1) * dpi))
+        self._note_px = int(np.ceil(note_h * dpi)) if note else 0
+
+    def only_column(self, column=None):
+        """Draw only the panels of one column (and, for column 0, the note); None = all."""
+        for k, ax in enumerate(self.axes.flat):
+            ax.set_visible(k < self.n and (column is None or k % self.axes.shape[1] == column))
+        if self.note is not None:
+            self.note.set_visible(column in (None, 0))
+
+    @property
+    def columns(self):
+        """Number of columns (1 or 2)."""
+        return self.axes.shape[1]
+
+    def region(self):
+        """``(rows, columns)`` slices of the pixels column 1 owns (None for one column)."""
+        if self.columns < 2:
+            return None
+        h = int(round(self.fig.get_size_inches()[1] * self.fig.dpi))
+        return slice(0, h - self._note_px), slice(self._split, None)
+
+    def rgba(self):
+        """Draw and return the pixels, shape (height, width, 4), uint8 (a copy)."""
+        import numpy as np
+        self.fig.canvas.draw()
+        return np.array(self.fig.canvas.buffer_rgba())
+
+    def png(self, rgba=None):
+        """PNG bytes of ``rgba`` (default: draw the figure), as ``Figure.savefig`` writes them."""
+        import matplotlib.image as mimage
+        if rgba is None:
+            rgba = self.rgba()
+        buf = io.BytesIO()
+        mimage.imsave(buf, rgba, format="png", origin="upper", dpi=self.fig.dpi)
+        return buf.getvalue()
 
 
-def plot_time_histories(path, runs, variables, violations_by_run=None) -> Path | None:
+def _is_math(s):
+    from matplotlib import cbook
+    return cbook.is_math_text(s)
+
+
+def compose(fig, left, right):
+    """The whole figure from two renders of one :class:`PanelFigure`, or None.
+
+    Parameters
+    ----------
+    fig : PanelFigure
+    left : ndarray
+        Pixels with only column 0 and the note drawn.
+    right : ndarray
+        Pixels with only column 1 drawn.
+
+    Returns
+    -------
+    ndarray or None
+        ``left`` with column 1's region (:meth:`PanelFigure.region`) taken from ``right``:
+        the whole figure, pixel for pixel, provided each render left the other's region
+        untouched (its pixels all background); None otherwise (an artist crossed the split:
+        draw the whole figure instead).
+    """
+    import numpy as np
+    rows, cols = fig.region()
+    bg = left[0, 0].copy()
+    if not ((left[rows, cols] == bg).all() and (right[:, :cols.start] == bg).all()
+            and (right[rows.stop:, cols] == bg).all()):
+        return None
+    out = left.copy()
+    out[rows, cols] = right[rows, cols]
+    return np.ascontiguousarray(out)
+
+
+def time_histories_figure(runs, variables, violations_by_run=None) -> PanelFigure | None:
     """Time histories with cases overlaid (seed 000 Fig. 4 layout: one panel per variable).
 
     Parameters
     ----------
-    path : Path
-        PNG file to write.
     runs : list of (label, time, names, units, values)
     variables : list of str
         Recorded names to plot (array bases expand to their elements).
@@ -228,12 +440,13 @@ def plot_time_histories(path, runs, variables, violations_by_run=None) -> Path |
 
     Returns
     -------
-    Path or None
+    PanelFigure or None
+        None when there is nothing to plot.
     """
     if not runs or not variables:
         return None
-    plt, fig, axes = _panels(len(variables))
-    for ax, var in zip(axes.flat, variables):
+    pf = PanelFigure(len(variables))
+    for ax, var in zip(pf.axes.flat, variables):
         for k, (label, time, names, units, values) in enumerate(runs):
             cols = [j for j, nm in enumerate(names) if nm == var or nm.startswith(var + "[")]
             for j in cols:
@@ -255,20 +468,31 @@ def plot_time_histories(path, runs, variables, violations_by_run=None) -> Path |
                     if vn != var and not vn.startswith(var + "[") and k < len(runs):
                         # a limit of another variable: the same run's colour, lighter
                         _spans(ax, rep["intervals"], f"C{k % 10}", alpha=0.1)
-        ax.set_title(_pretty(var, unit), fontsize=9)
+        ax.set_title(_pretty(var, unit), fontsize=9, y=1.0)
         ax.set_xlabel("time [s]", fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=7)
-    note = _violation_note(violations_by_run, [r[0] for r in runs])
-    fig.tight_layout(rect=(0, (0.012 + 0.012 * note.count("\n")) * bool(note) * 3 / axes.shape[0],
-                           1, 1))
-    if note:
-        fig.text(0.01, 0.005, note, fontsize=7, va="bottom", ha="left")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return atomic_write(path, buf.getvalue())
+    pf.layout(_violation_note(violations_by_run, [r[0] for r in runs]))
+    return pf
+
+
+def plot_time_histories(path, runs, variables, violations_by_run=None) -> Path | None:
+    """Write :func:`time_histories_figure` as a PNG (atomically).
+
+    Parameters
+    ----------
+    path : Path
+        PNG file to write.
+    runs, variables, violations_by_run
+        As :func:`time_histories_figure`.
+
+    Returns
+    -------
+    Path or None
+    """
+    pf = time_histories_figure(runs, variables, violations_by_run)
+    return None if pf is None else atomic_write(path, pf.png())
 
 
 def _violation_note(violations_by_run, labels):
@@ -285,12 +509,11 @@ def _violation_note(violations_by_run, labels):
                                    " | ".join(parts), 230))
 
 
-def plot_sweep(path, sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"):
+def sweep_figure(sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"):
     """Index-versus-sweep-value curves, one line per case (seed 000 Fig. 5 layout).
 
     Parameters
     ----------
-    path : Path
     sweep_name, sweep_unit : str
     cases : list of (label, values, metrics_per_point)
         ``metrics_per_point[i][variable][index]``.
@@ -300,14 +523,15 @@ def plot_sweep(path, sweep_name, sweep_unit, cases, variables, index="gbt4970_pu
 
     Returns
     -------
-    Path or None
+    PanelFigure or None
+        None when there is nothing to plot.
     """
     if not cases or not variables:
         return None
-    plt, fig, axes = _panels(len(variables))
+    pf = PanelFigure(len(variables))
     markers = "os^vDx+*"
     any_bad = False
-    for ax, var in zip(axes.flat, variables):
+    for ax, var in zip(pf.axes.flat, variables):
         unit = ""
         for k, (label, xs, mets) in enumerate(cases):
             ys = [m[var][index] for m in mets]
@@ -319,22 +543,32 @@ def plot_sweep(path, sweep_name, sweep_unit, cases, variables, index="gbt4970_pu
                 ax.plot([xs[i] for i in bad], [ys[i] for i in bad], ls="none", marker="o",
                         ms=7, mfc="none", mec=line.get_color(), mew=0.6, alpha=0.6)
                 any_bad = True
-        ax.set_title(f"max |{var}|" + (f" [{unit}]" if unit and unit != "1" else ""), fontsize=9)
+        ax.set_title(f"max |{var}|" + (f" [{unit}]" if unit and unit != "1" else ""), fontsize=9,
+                     y=1.0)
         ax.set_xlabel(f"{sweep_name}" + (f" [{sweep_unit}]" if sweep_unit else ""), fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=7)
-    if any_bad:
-        fig.tight_layout(rect=(0, 0.03 * 3 / axes.shape[0], 1, 1))
-        fig.text(0.01, 0.005, "ringed: sweep points where the run exceeded a validity limit "
-                 "(scenario 'limits'; see the terminal summary / metrics.json 'violations')",
-                 fontsize=7, va="bottom", ha="left")
-    else:
-        fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return atomic_write(path, buf.getvalue())
+    pf.layout("ringed: sweep points where the run exceeded a validity limit (scenario 'limits'; "
+              "see the terminal summary / metrics.json 'violations')" if any_bad else "")
+    return pf
+
+
+def plot_sweep(path, sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"):
+    """Write :func:`sweep_figure` as a PNG (atomically).
+
+    Parameters
+    ----------
+    path : Path
+    sweep_name, sweep_unit, cases, variables, index
+        As :func:`sweep_figure`.
+
+    Returns
+    -------
+    Path or None
+    """
+    pf = sweep_figure(sweep_name, sweep_unit, cases, variables, index)
+    return None if pf is None else atomic_write(path, pf.png())
 
 
 def _bound_line(rep, col):
