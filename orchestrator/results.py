@@ -186,12 +186,20 @@ def _spans(ax, intervals, color, alpha=0.15, label=None):
 
 # --------------------------------------------------------------------------- CSV
 def csv_text(time, names, values) -> str:
-    """CSV text with ``time`` first, then one column per recorded variable (``%.17g``)."""
-    buf = io.StringIO()
-    buf.write(",".join(["time"] + list(names)) + "\n")
-    data = np.column_stack([np.asarray(time), np.asarray(values)])
-    np.savetxt(buf, data, delimiter=",", fmt="%.17g")
-    return buf.getvalue()
+    """CSV text with ``time`` first, then one column per recorded variable (``%.17g``).
+
+    The rows are the text of ``numpy.savetxt(..., delimiter=",", fmt="%.17g")`` (which
+    formats each row with ``"%.17g,...,%.17g" % tuple(row)``), formatted by one ``%``
+    operation per block of rows instead of one per row.
+    """
+    data = np.column_stack([np.asarray(time, dtype=float), np.asarray(values, dtype=float)])
+    out = [",".join(["time"] + list(names)) + "\n"]
+    row = ",".join(["%.17g"] * data.shape[1]) + "\n"
+    step = 4096
+    for a in range(0, data.shape[0], step):
+        blk = data[a:a + step]
+        out.append((row * blk.shape[0]) % tuple(blk.ravel().tolist()))
+    return "".join(out)
 
 
 # --------------------------------------------------------------------------- plots
@@ -723,8 +731,88 @@ def _table(head, rows) -> str:
 
 
 def write_json(path, obj) -> Path:
-    """Write ``obj`` as indented JSON, atomically."""
-    return atomic_write(path, json.dumps(obj, indent=2, allow_nan=True) + "\n")
+    """Write ``obj`` as indented JSON, atomically (the text of :func:`json_text`)."""
+    return atomic_write(path, json_text(obj) + "\n")
+
+
+class _NotPlain(Exception):
+    """A value json_text leaves to the json module."""
+
+
+def json_text(obj) -> str:
+    """``json.dumps(obj, indent=2, allow_nan=True)``, the same text in half the time.
+
+    With ``indent`` the json module encodes in Python through generators; this writes the
+    same text by one recursive walk for the plain types metrics.json holds (dict with str
+    keys, list, tuple, str, int, float, bool, None; strings and floats encoded by the json
+    module's own functions). Anything else (other key types, objects json cannot encode) is
+    handed to ``json.dumps``, so the text, or the error, is always json's.
+
+    Parameters
+    ----------
+    obj : object
+
+    Returns
+    -------
+    str
+    """
+    from json.encoder import encode_basestring_ascii as enc
+    parts = []
+    app = parts.append
+    frepr, irepr = float.__repr__, int.__repr__
+
+    def walk(o, ind):
+        if isinstance(o, str):
+            app(enc(o))
+        elif o is None:
+            app("null")
+        elif o is True:
+            app("true")
+        elif o is False:
+            app("false")
+        elif isinstance(o, int):
+            app(irepr(o))
+        elif isinstance(o, float):
+            if o - o == 0.0:                    # finite
+                app(frepr(o))
+            else:
+                app("NaN" if o != o else ("Infinity" if o > 0 else "-Infinity"))
+        elif isinstance(o, dict):
+            if not o:
+                app("{}")
+                return
+            inner = ind + "  "
+            sep = "{" + inner
+            for k, v in o.items():
+                if not isinstance(k, str):
+                    raise _NotPlain
+                app(sep)
+                app(enc(k))
+                app(": ")
+                walk(v, inner)
+                sep = "," + inner
+            app(ind)
+            app("}")
+        elif isinstance(o, (list, tuple)):
+            if not o:
+                app("[]")
+                return
+            inner = ind + "  "
+            sep = "[" + inner
+            for v in o:
+                app(sep)
+                walk(v, inner)
+                sep = "," + inner
+            app(ind)
+            app("]")
+        else:
+            raise _NotPlain
+
+    try:
+        walk(obj, "\n")
+    except (_NotPlain, RecursionError):
+        return json.dumps(obj, indent=2, allow_nan=True)
+    return "".join(parts)
 
 
 # --------------------------------------------------------------------------- metrics.json
