@@ -10,7 +10,14 @@ Measures side by side, in one process and one run, on this machine:
     time (Python loop over the steps) and the whole sweep batched (vectorized across runs);
 (d) the same system run by libcosim (libcosimpy API, bench/peers.py): bump40 and the sweep;
 (e) a plain fmpy loop (FMU2Slave getReal/setReal/doStep from Python every step): bump40;
+(f) the limit: the same closed loop fused into one C program from the blocks' own model.c
+    (bench/fused.py, no FMI boundary) on the sweep and bump40, and each block's cost alone,
+    through the FMI calls of the macro step and through its hooks;
+(g) the user's whole commands as processes: both scenarios end to end with their plots and
+    with --no-plots, ``validate``, and ``python -c "import numpy, fmpy"`` (the floor of any
+    Python host), interleaved; and what validation costs inside a run;
 plus a 100 s random-road run recorded with decimation (memory per kept row, not per step).
+Every table states the load average it was measured at.
 
 Wall times are the minimum over ``--repeat`` repetitions (the machine is shared: noise only
 adds time). Every peer's results are checked against the orchestrator's (peaks, or bit for bit
@@ -38,6 +45,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import numpy as np  # noqa: E402
 
+import fused  # noqa: E402
 import monolithic  # noqa: E402
 import peers  # noqa: E402
 from orchestrator import master  # noqa: E402
@@ -99,6 +107,89 @@ def _cpu():
     return t.user + t.system + t.children_user + t.children_system
 
 
+def _load():
+    return os.getloadavg()[0]
+
+
+class _Rows(list):
+    """Result rows; each gets the 1-minute load average when it is measured."""
+
+    def append(self, row):  # noqa: D102
+        super().append(tuple(row) + (_load(),))
+
+
+#: Validation phases of a run, timed in a fresh process (what ``run`` does before stepping).
+_VALIDATION_SCRIPT = """
+import json, sys, time
+t0 = time.perf_counter()
+from orchestrator.plan import validate
+from orchestrator.limits import unmatched
+from orchestrator.precheck import check_parameters
+t1 = time.perf_counter()
+scen, plans = validate(sys.argv[1])
+assert not unmatched(scen, plans)
+t2 = time.perf_counter()
+assert not check_parameters(scen, plans)
+t3 = time.perf_counter()
+print(json.dumps({"imports": t1 - t0, "validate": t2 - t1, "precheck": t3 - t2}))
+"""
+
+
+def _commands(snap, repeat):
+    """(g): whole commands as processes, interleaved ``repeat`` times.
+
+    Returns
+    -------
+    rows : dict
+        key -> (what, min wall [s], CPU [s] of that repetition, 1-min load before it).
+    phases : dict
+        scenario -> validation phases (s), best of ``repeat`` fresh processes.
+    """
+    py = sys.executable
+    sw, b40 = str(snap / "scenarios" / "gbt4970_sweep.yaml"), str(snap / "scenarios" / "bump40.yaml")
+    run = [py, "-m", "orchestrator", "run"]
+    cmds = [
+        ("g0", 'python -c "import numpy, fmpy"', [py, "-c", "import numpy, fmpy"]),
+        ("g1", "bump40: run --quiet (CSVs, metrics.json, time_histories.png)",
+         run + [b40, "--quiet", "--out", "{out}"]),
+        ("g2", "bump40: run --quiet --no-plots", run + [b40, "--quiet", "--no-plots", "--out", "{out}"]),
+        ("g3", "gbt4970 sweep: run --quiet (metrics.json, sweep_indices.png)",
+         run + [sw, "--quiet", "--out", "{out}"]),
+        ("g4", "gbt4970 sweep: run --quiet --no-plots",
+         run + [sw, "--quiet", "--no-plots", "--out", "{out}"]),
+        ("g5", "gbt4970 sweep: validate --quiet",
+         [py, "-m", "orchestrator", "validate", sw, "--quiet"]),
+    ]
+    best: dict = {}
+    for _ in range(repeat):
+        for key, what, cmd in cmds:
+            with tempfile.TemporaryDirectory() as d:
+                argv = [c.replace("{out}", str(Path(d) / "out")) for c in cmd]
+                load = _load()
+                r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t = time.perf_counter()
+                r = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
+                wall = time.perf_counter() - t
+                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                assert r.returncode == 0, (argv, r.stderr)
+                if "--no-plots" not in cmd and "run" in cmd:
+                    assert list(Path(d, "out").glob("*.png")), argv
+            cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            if key not in best or wall < best[key][1]:
+                best[key] = (what, wall, cpu, load)
+    phases = {}
+    import json
+    for name, path in (("bump40", b40), ("gbt4970 sweep", sw)):
+        for _ in range(repeat):
+            r = subprocess.run([py, "-c", _VALIDATION_SCRIPT, path], cwd=ROOT,
+                               capture_output=True, text=True)
+            assert r.returncode == 0, r.stderr
+            ph = json.loads(r.stdout)
+            if name not in phases or sum(ph.values()) < sum(phases[name].values()):
+                phases[name] = ph
+    return best, phases
+
+
 def _lc_worker(plan):
     r = peers.libcosim_run(plan)
     return r["setup"] + r["sim"], r["values"], r["ok"]
@@ -122,7 +213,7 @@ def main(argv=None) -> int:
                     help="skip the libcosim sweep and the 100 s random-road run")
     args = ap.parse_args(argv)
     R = max(1, args.repeat)
-    rows = []        # (key, what, workload, runs, steps, wall, note)
+    rows = _Rows()   # (key, what, workload, runs, steps, wall, note, load after it)
     load0 = os.getloadavg()
     print(f"machine: {_machine()}")
     print(f"date: {time.strftime('%Y-%m-%d %H:%M:%S %Z')}; load average at start "
@@ -222,7 +313,7 @@ def main(argv=None) -> int:
             dev = max(_rel_dev(a, b) for a, b in zip(lc_peaks, sweep_peaks))
             j = next(i for i, r in enumerate(rows) if r[0] == "d2")
             rows[j] = rows[j][:6] + (rows[j][6] + f"; peaks vs orchestrator: max rel. dev. "
-                                                  f"{dev:.1e}",)
+                                                  f"{dev:.1e}",) + rows[j][7:]
     else:
         print(f"libcosim: cannot run: {lc_reason}")
 
@@ -231,6 +322,37 @@ def main(argv=None) -> int:
     same_e = all(np.array_equal(e["values"], b.values) for e, b in zip(eres, bres))
     rows.append(("e", "plain fmpy loop (FMU2Slave get/set/doStep)", "bump40", len(bump), n_bump,
                  t_e, f"bit-identical to the orchestrator: {same_e}"))
+
+    # ---------------------------------------------------------------- (f) fused C loop
+    fused.check_wiring(scen_s)
+    fused.library()                         # compile once, outside the timings
+    f_loop = f_setup = 0.0
+    same_f, dev_f = True, 0.0
+    for p, (m, _) in zip(allp, sweep_res):
+        best_loop = float("inf")
+        for _ in range(max(1, R - 1)):
+            vals, loop_s, setup_s = fused.run_timed(p)
+            best_loop = min(best_loop, loop_s)
+        f_loop += best_loop
+        f_setup += setup_s
+        mf = metrics(p.record_names, p.record_units, vals)
+        same_f &= mf == m
+        dev_f = max(dev_f, _rel_dev({k: mf[k]["peak_abs"] for k in SIX},
+                                    {k: m[k]["peak_abs"] for k in SIX}))
+    rows.append(("f", "fused C loop (blocks' model.c, no FMI), serial", "gbt4970 sweep",
+                 len(allp), n_sweep, f_loop,
+                 f"thread CPU of the loops (+{f_setup:.3f} s setup); metrics identical to the "
+                 f"co-simulation: {same_f}; peaks max rel. dev. {dev_f:.1e}"))
+    fb = [fused.run_timed(p) for p in bump]
+    t_f1 = min(sum(fused.run_timed(p)[1] for p in bump) for _ in range(R))
+    same_f1 = all(np.array_equal(v, r.values) for (v, _, _), r in zip(fb, bres))
+    rows.append(("f1", "fused C loop", "bump40", len(bump), n_bump, t_f1,
+                 f"thread CPU; recorded values bit-identical to the co-simulation: {same_f1}"))
+    costs = fused.block_costs(bump[-1])
+    load_f = _load()
+
+    # ---------------------------------------------------------------- (g) whole commands
+    cmd_rows, phases = _commands(snap, R)
 
     # ---------------------------------------------------------------- memory
     mem = {}
@@ -261,28 +383,86 @@ def main(argv=None) -> int:
     # ---------------------------------------------------------------- report
     load1 = os.getloadavg()
     print(f"load average at end {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}\n")
-    print("| key | what | workload | runs | macro steps | wall [s] | us per macro step | notes |")
-    print("|---|---|---|---|---|---|---|---|")
-    order = ["a", "a1", "a2", "b", "b1", "c1", "c2", "d1", "d2", "e"]
+    print("| key | what | workload | runs | macro steps | wall [s] | us per macro step | load | "
+          "notes |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    order = ["a", "a1", "a2", "b", "b1", "c1", "c2", "d1", "d2", "e", "f", "f1"]
     by = {r[0]: r for r in rows}
     for k in order:
         if k in by:
-            _, what, wl, runs, steps, wall, note = by[k]
+            _, what, wl, runs, steps, wall, note, load = by[k]
             print(f"| ({k}) | {what} | {wl} | {runs} | {steps:,} | {wall:.3f} | "
-                  f"{1e6 * wall / steps:.3f} | {note} |")
+                  f"{1e6 * wall / steps:.3f} | {load:.2f} | {note} |")
     us = {k: 1e6 * r[5] / r[4] for k, r in by.items()}
-    keys = [k for k in ("a", "b", "c1", "c2", "d1", "d2", "e") if k in us]
+    keys = [k for k in ("a", "b", "c1", "c2", "d1", "d2", "e", "f") if k in us]
     print("\nRatios of the cost per macro step (row / column; > 1: the row is slower):\n")
     print("| | " + " | ".join(f"({k})" for k in keys) + " |")
     print("|---" * (len(keys) + 1) + "|")
     for a in keys:
         print(f"| ({a}) | " + " | ".join(f"{us[a] / us[b]:.2f}" for b in keys) + " |")
 
+    # ------------------------------------------------ (f) the limit: fused loop and blocks
+    ncpu = os.cpu_count() or 1
+    us_f = 1e6 * by["f"][5] / by["f"][4]
+    us_cpu_a = 1e6 * cpu_a / n_sweep
+    print(f"\n(f) The limit (load average {load_f:.2f}): the orchestrator's CPU time per macro "
+          f"step on the sweep (all processes, incl. instantiation, metrics, pool) "
+          f"{us_cpu_a:.3f} us = {us_cpu_a / us_f:.2f}x the fused C loop's {us_f:.3f} us; "
+          f"the compiled master loop alone on bump40 (b) {us['b']:.3f} us = "
+          f"{us['b'] / us['f1']:.2f}x the fused loop's {us['f1']:.3f} us (f1).")
+    print(f"\nCost of each block alone, ns per macro step (bump40 case '{bump[-1].case}', "
+          f"{bump[-1].n_steps} steps on the inputs of the closed loop; thread CPU time): its "
+          "FMI calls of the orchestrator's macro step (fmi2DoStep only; with the fmi2GetReal "
+          "that evaluate its outputs; every call), and its hooks called directly as in the "
+          "fused loop (model_step; with model_outputs):\n")
+    print("| instance | FMI calls per step | fmi2DoStep | + fmi2GetReal | all calls | "
+          "model_step | + model_outputs | FMI boundary (all calls - hooks) |")
+    print("|---|---|---|---|---|---|---|---|")
+    tot = dict.fromkeys(("doStep", "doStep+get", "all calls", "hooks step",
+                         "hooks step+outputs", "calls"), 0.0)
+    for name, c in costs.items():
+        for k in tot:
+            tot[k] += c[k]
+        print(f"| {name} | {c['calls']} | {c['doStep']:.0f} | {c['doStep+get']:.0f} | "
+              f"{c['all calls']:.0f} | {c['hooks step']:.0f} | {c['hooks step+outputs']:.0f} | "
+              f"{c['all calls'] - c['hooks step+outputs']:.0f} |")
+    print(f"| sum | {tot['calls']:.0f} | {tot['doStep']:.0f} | {tot['doStep+get']:.0f} | "
+          f"{tot['all calls']:.0f} | {tot['hooks step']:.0f} | {tot['hooks step+outputs']:.0f} | "
+          f"{tot['all calls'] - tot['hooks step+outputs']:.0f} |")
+    dom = max(costs, key=lambda n: costs[n]["all calls"])
+    print(f"\nDominant block: {dom} ({costs[dom]['all calls']:.0f} of {tot['all calls']:.0f} ns "
+          f"through FMI, {costs[dom]['hooks step+outputs']:.0f} of "
+          f"{tot['hooks step+outputs']:.0f} ns in its hooks).")
+
+    # ------------------------------------------------ (g) the whole commands
+    g = cmd_rows
+    floor = g["g0"][1]
+    print(f"\n(g) The user's commands, whole processes (min of {R}, interleaved; CPU of all "
+          f"processes incl. pool workers and renderers):\n")
+    print("| key | command | wall [s] | CPU [s] | load (1 min) | wall / floor (g0) |")
+    print("|---|---|---|---|---|---|")
+    for k in sorted(g):
+        what, wall, cpu, load = g[k]
+        print(f"| ({k}) | {what} | {wall:.3f} | {cpu:.3f} | {load:.2f} | {wall / floor:.2f} |")
+    r_b, r_s = g["g1"][1] / g["g2"][1], g["g3"][1] / g["g4"][1]
+    print(f"\nWith plots / --no-plots: bump40 {r_b:.2f}x, sweep {r_s:.2f}x.")
+    print("\nValidation inside a run (fresh process; imports of the orchestrator, numpy and "
+          "fmpy separate):\n")
+    print("| scenario | imports [s] | validate + limits [s] | FMU parameter check [s] | "
+          "validation / run --no-plots |")
+    print("|---|---|---|---|---|")
+    frac = {}
+    for name, key in (("bump40", "g2"), ("gbt4970 sweep", "g4")):
+        ph = phases[name]
+        v = ph["validate"] + ph["precheck"]
+        frac[name] = v / g[key][1]
+        print(f"| {name} | {ph['imports']:.3f} | {ph['validate']:.3f} | {ph['precheck']:.3f} | "
+              f"{100 * frac[name]:.1f} % |")
+
     print("\nTargets:")
     tgt = []
     tgt.append(("whole sweep <= 2 s wall (run_many, pool)", t_a <= 2.0, f"{t_a:.2f} s"))
     tgt.append(("whole sweep <= 2 s wall (CLI end to end)", t_cli <= 2.0, f"{t_cli:.2f} s"))
-    ncpu = os.cpu_count() or 1
     tgt.append((f"whole sweep: CPU time / {ncpu} cores <= 2 s (the wall time on an idle machine)",
                 cpu_a / ncpu <= 2.0, f"{cpu_a / ncpu:.2f} s"))
     tgt.append((">= 10x faster than the plain fmpy loop (per macro step, bump40)",
@@ -297,6 +477,19 @@ def main(argv=None) -> int:
     if "d2" in by:
         tgt.append(("faster than libcosim (sweep wall, both on a pool)", by["d2"][5] > t_a,
                     f"{by['d2'][5] / t_a:.1f}x"))
+    tgt.append(("bump40 with plots <= 1.25x --no-plots (whole process)", r_b <= 1.25,
+                f"{r_b:.2f}x"))
+    tgt.append(("sweep with plots <= 1.25x --no-plots (whole process)", r_s <= 1.25,
+                f"{r_s:.2f}x"))
+    tgt.append(("bump40 end to end with plots <= 1.0 s (idle machine)", g["g1"][1] <= 1.0,
+                f"{g['g1'][1]:.2f} s at load {g['g1'][3]:.2f}"))
+    tgt.append(("sweep end to end with plots <= 1.5 s (idle machine)", g["g3"][1] <= 1.5,
+                f"{g['g3'][1]:.2f} s at load {g['g3'][3]:.2f}"))
+    tgt.append(("sweep CPU per macro step within 3x the fused C loop", us_cpu_a / us_f <= 3.0,
+                f"{us_cpu_a / us_f:.2f}x"))
+    for name in frac:
+        tgt.append((f"validation < 20 % of the --no-plots run ({name})", frac[name] < 0.2,
+                    f"{100 * frac[name]:.1f} %"))
     for what, ok, val in tgt:
         print(f"  [{'met' if ok else 'NOT met'}] {what}: {val}")
 

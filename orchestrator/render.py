@@ -268,7 +268,7 @@ class Renderer:
             self._lost()
         if self._pid:
             try:
-                os.waitpid(self._pid, os.WNOHANG)
+                os.waitpid(self._pid, 0)      # idle after the end marker: exits at once
             except OSError:
                 pass
             self._pid = None

@@ -200,7 +200,8 @@ static bool allowed(ModelInstance *m, const char *fn, unsigned mask)
 {
     if (!m) return false;
     if (m->state & mask) {
-        fmu_log(m, fmi2OK, LOG_CALLS, "%s", fn);
+        /* logCalls is off by default: test it here, not after a variadic call per API call */
+        if (category_enabled(m, LOG_CALLS)) fmu_log(m, fmi2OK, LOG_CALLS, "%s", fn);
         return true;
     }
     fmu_log_error(m, "%s: not allowed in state %s", fn, fmu_state_name(m->state));
