@@ -35,33 +35,28 @@ def _parent_gone(ppid):
     return os.getppid() != ppid
 
 
-def _warm():
-    """Import what drawing needs and draw a small figure once (fonts, PNG writer)."""
-    import numpy as np
+def _imports():
+    """Import what drawing and writing a PNG need (the renderer's start-up)."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+    import matplotlib.image  # noqa: F401
+    import PIL.PngImagePlugin  # noqa: F401
 
-    from . import results
-    pf = results.PanelFigure(2)
-    t = np.linspace(0.0, 1.0, 11)
-    for ax in pf.axes.flat:
-        ax.plot(t, t, lw=1.0, label="a", marker="o", ms=3)
-        ax.axvspan(0.2, 0.3, color="C1", alpha=0.15, lw=0)
-        ax.set_title("x [m]", fontsize=9, y=1.0)
-        ax.set_xlabel("time [s]", fontsize=8)
-        ax.grid(True, alpha=0.3)
-        ax.tick_params(labelsize=7)
-        ax.legend(fontsize=7)
-    pf.layout("note")
-    pf.png()
+    from . import results  # noqa: F401
 
 
-def _build(job):
+def _build(job, column=None):
     from . import results
     builder, path, args = job
-    return getattr(results, builder)(*args)
+    return getattr(results, builder)(*args, column=column)
 
 
 def _helper_loop(conn, ppid):
-    """Second renderer: draw column 1 of every job, send its pixels to the first."""
+    """Second renderer: build and draw column 1 of every job; its pixels to the first.
+
+    Per job: send the measurements of its panels (or None if it has none or failed), receive
+    the first renderer's, place the panels, draw, send the pixels (or None).
+    """
     while True:
         if not conn.poll(_POLL):
             if _parent_gone(ppid):
@@ -74,25 +69,64 @@ def _helper_loop(conn, ppid):
         if not data:
             return
         try:
-            pf = _build(pickle.loads(data)[1])
-            if pf is None or pf.columns < 2:
-                conn.send(None)
-                continue
-            pf.only_column(1)
-            img = pf.rgba()
-            conn.send(img.shape)
-            conn.send_bytes(img.tobytes())
+            pf = _build(pickle.loads(data)[1], column=1)
+            ok = pf is not None and pf.columns == 2
+            conn.send(pf.measure() if ok else None)
         except Exception:  # noqa: BLE001 - the first renderer then draws the whole figure
             conn.send(None)
+            continue
+        if not ok:
+            continue
+        try:
+            others = conn.recv()
+        except (EOFError, OSError):
+            return
+        try:
+            pf.layout(others)
+            img = pf.rgba()
+        except Exception:  # noqa: BLE001
+            conn.send(None)
+            continue
+        conn.send(img.shape)
+        conn.send_bytes(img.tobytes())
+
+
+def _render(job, helper):
+    """The PNG bytes of one job (None: the builder had nothing to plot).
+
+    With the helper: this process builds column 0 and the helper column 1, they exchange
+    their measurements, place the panels the same way and draw; the halves are composed
+    (:func:`orchestrator.results.compose`). Whenever that is not possible (one column, the
+    helper failed, an artist crossed the columns) the whole figure is drawn here.
+    """
+    import numpy as np
+
+    from . import results
+    if helper is None:
+        pf = _build(job)
+        return None if pf is None else pf.png()
+    pf = _build(job, column=0)
+    theirs = helper.recv()                      # the helper always answers first
+    if pf is None:
+        return None
+    if theirs is None:                          # one column, or the helper failed
+        return (pf if pf.columns == 1 else _build(job)).png()
+    helper.send(pf.measure())
+    pf.layout(theirs)
+    left = pf.rgba()
+    shape = helper.recv()
+    img = None
+    if shape is not None:
+        right = np.frombuffer(helper.recv_bytes(), dtype=np.uint8).reshape(shape)
+        img = results.compose(pf, left, right)
+    return pf.png(img) if img is not None else _build(job).png()
 
 
 def _main_loop(conn, ppid):
     """First renderer: receive jobs, draw (with the helper), write, reply."""
-    import numpy as np
-
     from . import results
-    _warm()
-    helper = None
+    _imports()
+    helper, helper_pid = None, 0
     if (os.cpu_count() or 1) > 1:
         from multiprocessing.connection import Pipe
         a, b = Pipe()
@@ -105,7 +139,7 @@ def _main_loop(conn, ppid):
             finally:
                 os._exit(0)
         b.close()
-        helper = (a, pid)
+        helper, helper_pid = a, pid
     try:
         while True:
             if not conn.poll(_POLL):
@@ -120,41 +154,32 @@ def _main_loop(conn, ppid):
                 return
             if helper is not None:
                 try:
-                    helper[0].send_bytes(data)
+                    helper.send_bytes(data)
                 except OSError:
                     helper = None
             job_id, job = pickle.loads(data)
             try:
-                pf = _build(job)
-                if pf is None:
+                png = _render(job, helper)
+                if png is None:
                     conn.send((job_id, "ok", None))
                     continue
-                img = None
-                right = None
-                if helper is not None:
-                    try:
-                        shape = helper[0].recv()
-                        if shape is not None:
-                            right = np.frombuffer(helper[0].recv_bytes(),
-                                                  dtype=np.uint8).reshape(shape)
-                    except (EOFError, OSError):
-                        helper = None
-                if right is not None and pf.columns == 2:
-                    pf.only_column(0)
-                    img = results.compose(pf, pf.rgba(), right)
-                    pf.only_column(None)
-                if img is None:
-                    img = pf.rgba()
-                path = results.atomic_write(job[1], pf.png(img))
+                path = results.atomic_write(job[1], png)
                 conn.send((job_id, "ok", str(path)))
             except Exception:  # noqa: BLE001 - reported; the parent draws the figure itself
+                if helper is not None:     # its state in this job is unknown: stop it
+                    helper.close()
+                    helper = None
                 conn.send((job_id, "error", traceback.format_exc()))
     finally:
         if helper is not None:
             try:
-                helper[0].send_bytes(b"")
-                helper[0].close()
-                os.waitpid(helper[1], 0)
+                helper.send_bytes(b"")
+                helper.close()
+            except OSError:
+                pass
+        if helper_pid:
+            try:
+                os.waitpid(helper_pid, 0)
             except OSError:
                 pass
 

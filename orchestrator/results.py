@@ -210,6 +210,9 @@ PANEL_SIZE = (6.0, 2.6)
 _PAD_PT = 1.08 * 10.0
 #: Space between the figure note and the panels' x labels above it (inches).
 _NOTE_GAP = 0.05
+#: PNG writer options: zlib level 1 (the PNG of six panels 10 % larger than at the default
+#: level 6, written in half the time; the same pixels).
+PNG_OPTIONS = (("compress_level", 1),)
 
 
 def _pretty(name, unit):
@@ -222,68 +225,86 @@ class PanelFigure:
     A bare :class:`matplotlib.figure.Figure` on an Agg canvas (no pyplot import, no global
     figure manager, nothing to close), laid out by :meth:`layout` from the text the panels
     show instead of ``tight_layout`` (which lays the whole figure out once more to measure
-    it), drawn once. A renderer process can draw one column only (:meth:`only_column`); two
-    such halves compose to the whole figure pixel for pixel (:func:`compose`).
+    it), drawn once. Built with ``column=c``, it holds only the panels of column ``c`` (the
+    note is drawn with column 0): two renderer processes each build and draw one column,
+    exchange their panels' measurements (:meth:`measure`) so that both place the panels the
+    same way, and the two halves compose to the whole figure pixel for pixel
+    (:func:`compose`).
 
     Parameters
     ----------
     n : int
         Number of panels.
+    column : {None, 0, 1}
+        Build every panel (None) or only those of one column.
 
     Attributes
     ----------
     fig : matplotlib.figure.Figure
-    axes : ndarray of Axes, shape (rows, columns)
-        The panels in reading order are ``axes.flat[:n]``; the others are hidden.
+    axes : ndarray of Axes or None, shape (rows, columns)
+        The panels in reading order are ``axes.flat[:n]``; None where not built.
     n : int
+    column : int or None
     note : matplotlib.text.Text or None
-        The figure note below the panels (:meth:`layout`).
+        The figure note below the panels (:meth:`set_note`).
     """
 
-    def __init__(self, n):
+    def __init__(self, n, column=None):
+        import numpy as np
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
         ncol = 2 if n > 1 else 1
         nrow = (n + ncol - 1) // ncol
-        self.n = n
+        self.n, self.column = n, column
         self.fig = Figure(figsize=(PANEL_SIZE[0] * ncol, PANEL_SIZE[1] * nrow), dpi=PLOT_DPI)
         FigureCanvasAgg(self.fig)
-        self.axes = self.fig.subplots(nrow, ncol, squeeze=False)
-        for ax in list(self.axes.flat)[n:]:
-            ax.set_visible(False)
+        gs = self.fig.add_gridspec(nrow, ncol)
+        self.axes = np.full((nrow, ncol), None, dtype=object)
+        for k in range(min(n, nrow * ncol)):
+            i, j = divmod(k, ncol)
+            if column is None or j == column:
+                self.axes[i, j] = self.fig.add_subplot(gs[i, j])
         self.note = None
         self._split = None
+        self._placed = False
 
-    def layout(self, note=""):
-        """Place the panels as ``tight_layout`` does, from their text, and add the note.
+    def panels(self, items):
+        """``(axes, item)`` for every item whose panel this figure holds (reading order)."""
+        for ax, it in zip(self.axes.flat, items):
+            if ax is not None:
+                yield ax, it
+
+    @property
+    def columns(self):
+        """Number of columns (1 or 2)."""
+        return self.axes.shape[1]
+
+    def set_note(self, note):
+        """The figure note below the panels (7 pt, left aligned; '' = none)."""
+        if note:
+            self.note = self.fig.text(0.01, 0.005, note, fontsize=7, va="bottom", ha="left",
+                                      visible=self.column in (None, 0))
+
+    def measure(self):
+        """What the layout needs from this figure's panels (their text), as plain data.
 
         The only decorations outside a panel are its title (above), x tick labels and x label
         (below), y tick labels (left) and the overhang of the outer x tick labels (sides).
         Each is measured with the canvas's text metrics: titles and labels as set, tick labels
-        as the locator and formatter give them at the current limits. Margins and gaps are
-        then computed as ``matplotlib._tight_layout._auto_adjust_subplotpars`` does (padding
-        1.08 x the 10 pt font size around and between the panels); the note (7 pt, left
-        aligned) goes below the panels. Call once, after every panel is drawn into.
+        as the locator and formatter give them at the current limits.
 
-        Parameters
-        ----------
-        note : str, optional
-            Figure note below the panels ('' = none).
+        Returns
+        -------
+        list of tuple
+            Per panel: ``(row, column, left, top, bottom, [(x tick position in [0, 1], label
+            width)])``, inches.
         """
         import matplotlib as mpl
-        import numpy as np
         from matplotlib.font_manager import FontProperties
         r = self.fig.canvas.get_renderer()
         dpi = self.fig.dpi
-        W, H = self.fig.get_size_inches()
-        nrow, ncol = self.axes.shape
-        pad = _PAD_PT / 72.0
-
-        try:        # the cache the draw uses (keyed by renderer, text, font): measured once
-            from matplotlib.text import _get_text_metrics_with_cache as metrics
-        except ImportError:  # pragma: no cover - other matplotlib versions
-            def metrics(r, s, prop, ismath, dpi):
-                return r.get_text_width_height_descent(s, prop, ismath=ismath)
+        ncol = self.columns
+        metrics = _text_metrics()
 
         def width(s, prop):
             return metrics(r, s, prop, _is_math(s), dpi)[0] / dpi
@@ -306,9 +327,9 @@ class PanelFigure:
             return ((length + tpad) / 72.0, prop,
                     [((x - lo) / span, width(s, prop)) for x, s in zip(locs, labels) if s])
 
-        panels = []     # (row, col, left, top, bottom, x tick labels)
+        out = []
         for k, ax in enumerate(self.axes.flat):
-            if not ax.get_visible():
+            if ax is None:
                 continue
             ylen, _, ylab = ticks(ax.yaxis)
             xlen, xprop, xlab = ticks(ax.xaxis)
@@ -321,11 +342,35 @@ class PanelFigure:
             top = (mpl.rcParams["axes.titlepad"] / 72.0 + text_h(ax.title) - descent
                    if ax.title.get_text() else 0.0)
             left = ylen + max([w for _, w in ylab] or [0.0])
-            panels.append((k // ncol, k % ncol, left, top, bottom, xlab))
+            out.append((k // ncol, k % ncol, left, top, bottom, xlab))
+        return out
 
-        if note:
-            self.note = self.fig.text(0.01, 0.005, note, fontsize=7, va="bottom", ha="left")
-        note_h = text_h(self.note) + 0.005 * H if note else 0.0
+    def layout(self, others=()):
+        """Place the panels as ``tight_layout`` does, from what :meth:`measure` gives.
+
+        Margins and gaps are computed as ``matplotlib._tight_layout._auto_adjust_subplotpars``
+        does (padding 1.08 x the 10 pt font size around and between the panels); the note goes
+        below the panels. Called by :meth:`rgba` if not called before.
+
+        Parameters
+        ----------
+        others : list of tuple, optional
+            The measurements of the panels this figure does not hold (the other column's
+            :meth:`measure`, from the other renderer).
+        """
+        import numpy as np
+        r = self.fig.canvas.get_renderer()
+        dpi = self.fig.dpi
+        W, H = self.fig.get_size_inches()
+        nrow, ncol = self.axes.shape
+        pad = _PAD_PT / 72.0
+        panels = sorted(self.measure() + [tuple(p) for p in others], key=lambda p: p[:2])
+        note_h = 0.0
+        if self.note is not None:       # measured visible (column 1 holds it hidden)
+            shown = self.note.get_visible()
+            self.note.set_visible(True)
+            note_h = self.note.get_window_extent(r).height / dpi + 0.005 * H
+            self.note.set_visible(shown)
         axw = W / ncol                  # first pass: the overhang of x labels needs the width
         for _ in range(2):
             hsp = np.zeros((nrow, ncol + 1))
@@ -345,7 +390,7 @@ class PanelFigure:
             left_m = hsp[:, 0].max() + pad
             right_m = hsp[:, -1].max() + pad
             top_m = vsp[0, :].max() + pad
-            bottom_m = vsp[-1, :].max() + (max(pad, note_h + _NOTE_GAP) if note else pad)
+            bottom_m = vsp[-1, :].max() + (max(pad, note_h + _NOTE_GAP) if note_h else pad)
             gap_w = hsp[:, 1:-1].max() + pad if ncol > 1 else 0.0
             gap_h = vsp[1:-1, :].max() + pad if nrow > 1 else 0.0
             axw = (W - left_m - right_m - gap_w * (ncol - 1)) / ncol
@@ -359,22 +404,11 @@ class PanelFigure:
         if ncol > 1:
             # the middle of the free space between the columns: left of it only column 0
             # draws, right of it only column 1 (compose checks it)
-            right_of_0 = left_m + axw + right0
             left_1 = max([p[2] for p in panels if p[1] == 1] or [0.0])
-            self._split = int(round(0.5 * (right_of_0 + left_m + axw + gap_w - left_1) * dpi))
-        self._note_px = int(np.ceil(note_h * dpi)) if note else 0
-
-    def only_column(self, column=None):
-        """Draw only the panels of one column (and, for column 0, the note); None = all."""
-        for k, ax in enumerate(self.axes.flat):
-            ax.set_visible(k < self.n and (column is None or k % self.axes.shape[1] == column))
-        if self.note is not None:
-            self.note.set_visible(column in (None, 0))
-
-    @property
-    def columns(self):
-        """Number of columns (1 or 2)."""
-        return self.axes.shape[1]
+            self._split = int(round(0.5 * ((left_m + axw + right0)
+                                           + (left_m + axw + gap_w - left_1)) * dpi))
+        self._note_px = int(np.ceil(note_h * dpi))
+        self._placed = True
 
     def region(self):
         """``(rows, columns)`` slices of the pixels column 1 owns (None for one column)."""
@@ -386,17 +420,33 @@ class PanelFigure:
     def rgba(self):
         """Draw and return the pixels, shape (height, width, 4), uint8 (a copy)."""
         import numpy as np
+        if not self._placed:
+            self.layout()
         self.fig.canvas.draw()
         return np.array(self.fig.canvas.buffer_rgba())
 
     def png(self, rgba=None):
-        """PNG bytes of ``rgba`` (default: draw the figure), as ``Figure.savefig`` writes them."""
+        """PNG bytes of ``rgba`` (default: draw the figure), written as ``Figure.savefig``
+        writes them with ``pil_kwargs=PNG_OPTIONS``."""
         import matplotlib.image as mimage
         if rgba is None:
             rgba = self.rgba()
         buf = io.BytesIO()
-        mimage.imsave(buf, rgba, format="png", origin="upper", dpi=self.fig.dpi)
+        mimage.imsave(buf, rgba, format="png", origin="upper", dpi=self.fig.dpi,
+                      pil_kwargs=dict(PNG_OPTIONS))
         return buf.getvalue()
+
+
+def _text_metrics():
+    """The text-metrics cache the draw itself uses (keyed by renderer, text, font)."""
+    try:
+        from matplotlib.text import _get_text_metrics_with_cache
+        return _get_text_metrics_with_cache
+    except ImportError:  # pragma: no cover - other matplotlib versions
+
+        def metrics(r, s, prop, ismath, dpi):
+            return r.get_text_width_height_descent(s, prop, ismath=ismath)
+        return metrics
 
 
 def _is_math(s):
@@ -434,7 +484,8 @@ def compose(fig, left, right):
     return np.ascontiguousarray(out)
 
 
-def time_histories_figure(runs, variables, violations_by_run=None) -> PanelFigure | None:
+def time_histories_figure(runs, variables, violations_by_run=None,
+                          column=None) -> PanelFigure | None:
     """Time histories with cases overlaid (seed 000 Fig. 4 layout: one panel per variable).
 
     Parameters
@@ -445,6 +496,8 @@ def time_histories_figure(runs, variables, violations_by_run=None) -> PanelFigur
     violations_by_run : list of list of (variable, report), optional
         Per run, its violated limits (:func:`violations`): shaded spans in the run's colour on
         the variable's panel, lighter on the other panels.
+    column : {None, 0, 1}
+        Only the panels of this column (:class:`PanelFigure`).
 
     Returns
     -------
@@ -453,8 +506,8 @@ def time_histories_figure(runs, variables, violations_by_run=None) -> PanelFigur
     """
     if not runs or not variables:
         return None
-    pf = PanelFigure(len(variables))
-    for ax, var in zip(pf.axes.flat, variables):
+    pf = PanelFigure(len(variables), column)
+    for ax, var in pf.panels(variables):
         for k, (label, time, names, units, values) in enumerate(runs):
             cols = [j for j, nm in enumerate(names) if nm == var or nm.startswith(var + "[")]
             for j in cols:
@@ -481,7 +534,7 @@ def time_histories_figure(runs, variables, violations_by_run=None) -> PanelFigur
         ax.grid(True, alpha=0.3)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=7)
-    pf.layout(_violation_note(violations_by_run, [r[0] for r in runs]))
+    pf.set_note(_violation_note(violations_by_run, [r[0] for r in runs]))
     return pf
 
 
@@ -517,7 +570,7 @@ def _violation_note(violations_by_run, labels):
                                    " | ".join(parts), 230))
 
 
-def sweep_figure(sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"):
+def sweep_figure(sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse", column=None):
     """Index-versus-sweep-value curves, one line per case (seed 000 Fig. 5 layout).
 
     Parameters
@@ -528,6 +581,8 @@ def sweep_figure(sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"
     variables : list of str
     index : str
         Metric key to plot.
+    column : {None, 0, 1}
+        Only the panels of this column (:class:`PanelFigure`).
 
     Returns
     -------
@@ -536,10 +591,10 @@ def sweep_figure(sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"
     """
     if not cases or not variables:
         return None
-    pf = PanelFigure(len(variables))
+    pf = PanelFigure(len(variables), column)
     markers = "os^vDx+*"
-    any_bad = False
-    for ax, var in zip(pf.axes.flat, variables):
+    any_bad = any(violations(m) for _, _, mets in cases for m in mets)
+    for ax, var in pf.panels(variables):
         unit = ""
         for k, (label, xs, mets) in enumerate(cases):
             ys = [m[var][index] for m in mets]
@@ -550,15 +605,15 @@ def sweep_figure(sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"
             if bad:
                 ax.plot([xs[i] for i in bad], [ys[i] for i in bad], ls="none", marker="o",
                         ms=7, mfc="none", mec=line.get_color(), mew=0.6, alpha=0.6)
-                any_bad = True
         ax.set_title(f"max |{var}|" + (f" [{unit}]" if unit and unit != "1" else ""), fontsize=9,
                      y=1.0)
         ax.set_xlabel(f"{sweep_name}" + (f" [{sweep_unit}]" if sweep_unit else ""), fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=7)
-    pf.layout("ringed: sweep points where the run exceeded a validity limit (scenario 'limits'; "
-              "see the terminal summary / metrics.json 'violations')" if any_bad else "")
+    pf.set_note("ringed: sweep points where the run exceeded a validity limit (scenario "
+                "'limits'; see the terminal summary / metrics.json 'violations')"
+                if any_bad else "")
     return pf
 
 

@@ -148,6 +148,7 @@ def test_layout_matches_tight_layout(kind):
         variables = _scenario_plots("gbt4970_sweep.yaml", "sweep_indices")
         make = lambda: R.sweep_figure("speed", "km/h", _sweep_cases(variables), variables)  # noqa: E731
     pf = make()
+    pf.layout()
     W, H = pf.fig.get_size_inches()
     ours = pf.fig.subplotpars
     ours = [ours.left * W, ours.right * W, ours.bottom * H, ours.top * H,
@@ -182,36 +183,47 @@ def test_panels_inside_the_figure_and_apart():
 
 @pytest.mark.parametrize("kind", ["time", "sweep", "one"])
 def test_columns_compose_to_the_whole_figure(kind):
+    """Each column built and drawn alone, placed from both columns' measurements (as the two
+    renderer processes do), composes to the figure drawn whole, pixel for pixel."""
     variables = _scenario_plots("bump40.yaml", "time_histories")
     if kind == "time":
         args = (_runs(variables), variables, [[_violation("x", [[0.1, 0.2]])], []])
-        make = lambda: R.time_histories_figure(*args)  # noqa: E731
+        make = lambda c=None: R.time_histories_figure(*args, column=c)  # noqa: E731
     elif kind == "sweep":
-        make = lambda: R.sweep_figure("speed", "km/h", _sweep_cases(variables, {(0, 0)}),  # noqa: E731
-                                      variables)
+        cases = _sweep_cases(variables, {(0, 0)})
+        make = lambda c=None: R.sweep_figure("speed", "km/h", cases, variables,  # noqa: E731
+                                             column=c)
     else:
-        make = lambda: R.time_histories_figure(_runs(variables[:3]), variables[:3])  # noqa: E731
+        args = (_runs(variables[:3]), variables[:3])
+        make = lambda c=None: R.time_histories_figure(*args, column=c)  # noqa: E731
     whole = make().rgba()
-    pf = make()
-    pf.only_column(0)
-    left = pf.rgba()
-    pf.only_column(1)
-    right = pf.rgba()
-    out = R.compose(pf, left, right)
+    a, b = make(0), make(1)
+    ma, mb = a.measure(), b.measure()
+    assert [p[1] for p in ma] == [0] * len(ma) and [p[1] for p in mb] == [1] * len(mb)
+    a.layout(mb)
+    b.layout(ma)
+    left, right = a.rgba(), b.rgba()
+    out = R.compose(a, left, right)
     assert out is not None and np.array_equal(out, whole)
     # an artist of column 0 reaching into column 1: not composable
-    ax = pf.axes[0, 0]
+    ax = a.axes[0, 0]
     ax.text(0.5, 0.5, "x" * 200, transform=ax.transAxes, clip_on=False)
-    pf.only_column(0)
-    assert R.compose(pf, pf.rgba(), right) is None
+    assert R.compose(a, a.rgba(), right) is None
 
 
 def test_png_is_what_savefig_writes():
     variables = ["body.z_s_ddot", "body.phi_ddot"]
     pf = R.time_histories_figure(_runs(variables), variables)
+    png = pf.png()
     buf = io.BytesIO()
-    pf.fig.savefig(buf, format="png", dpi=R.PLOT_DPI)
-    assert pf.png() == buf.getvalue()
+    pf.fig.savefig(buf, format="png", dpi=R.PLOT_DPI, pil_kwargs=dict(R.PNG_OPTIONS))
+    assert png == buf.getvalue()
+    # the same pixels as at matplotlib's default compression
+    from PIL import Image
+    buf6 = io.BytesIO()
+    pf.fig.savefig(buf6, format="png", dpi=R.PLOT_DPI)
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(png))),
+                          np.asarray(Image.open(buf6)))
 
 
 def test_cli_renderer_png_equals_in_process(tmp_path, fmu_path):
