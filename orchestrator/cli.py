@@ -1,4 +1,4 @@
-"""Command line: ``python -m orchestrator {run,validate,export-ssp} SCENARIO``.
+"""Command line: ``python -m orchestrator {run,validate,export-ssp,diagram} SCENARIO``.
 
 Exit codes: 0 success, 1 simulation failure, 2 bad input (scenario, FMU or gains file).
 User errors are printed as a list of problems, never as a Python traceback.
@@ -70,6 +70,20 @@ def _parser():
                    help="the case to export (required when the scenario has several)")
     e.add_argument("--sweep-value", type=float, metavar="V", default=None,
                    help="for a scenario with a sweep: the sweep value to bind")
+    d = sub.add_parser("diagram", help="draw one case as a block diagram (Graphviz)",
+                       description="Validate the scenario and draw one case as a block "
+                       "diagram: a block per instance (FMU, the parameters the case sets, "
+                       "gains file), its ports by name, an arrow per connection (arrays once, "
+                       "with their width), the master's evaluation order and the "
+                       "direct-feedthrough paths. Needs Graphviz's dot "
+                       "(docs/scenario-format.md, 'Block diagram').",
+                       epilog="exit codes: 0 written, 1 Graphviz missing or failed, 2 bad input "
+                       "(nothing written)")
+    d.add_argument("scenario", help="scenario YAML file")
+    d.add_argument("-o", "--output", required=True, metavar="OUT.svg|.png|.pdf",
+                   help="file to write (format from the suffix)")
+    d.add_argument("--case", metavar="NAME", default=None,
+                   help="the case to draw (required when the scenario has several)")
     return p
 
 
@@ -127,6 +141,8 @@ def _main(args, renderer) -> int:
     except ScenarioError as e:
         print(e.report(), file=sys.stderr)
         return EXIT_INPUT
+    if args.command == "diagram":
+        return _diagram(args, scen, plans)
     if args.command == "validate":
         if not args.quiet:
             n = sum(len(scen.sweep.values) if scen.sweep else 1 for _ in plans)
@@ -184,6 +200,23 @@ def _export_ssp(args) -> int:
         print(f"export-ssp: cannot write '{args.output}': {e.strerror or e}", file=sys.stderr)
         return EXIT_INPUT
     print(f"ssp: {out}")
+    return EXIT_OK
+
+
+def _diagram(args, scen, plans) -> int:
+    from .diagram import DiagramToolError, write_diagram
+    try:
+        out = write_diagram(scen, plans, args.output, case=args.case)
+    except ScenarioError as e:
+        print(e.report(), file=sys.stderr)
+        return EXIT_INPUT
+    except DiagramToolError as e:
+        print(f"diagram: {e}", file=sys.stderr)
+        return EXIT_SIM
+    except OSError as e:
+        print(f"diagram: cannot write '{args.output}': {e.strerror or e}", file=sys.stderr)
+        return EXIT_INPUT
+    print(f"diagram: {out}")
     return EXIT_OK
 
 
