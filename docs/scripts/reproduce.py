@@ -77,6 +77,36 @@ def table(head, rows):
 # seed 000
 # ------------------------------------------------------------------------------------------
 
+#: The paper's Fig. 2 Simulink blocks (sec. 4.1) and what stands for each here.
+FIG2_BLOCKS = (
+    ("bump (pulse excitation, front and rear wheel)",
+     "`road` (Road.fmu, profile 1: GB/T 4970 triangle, rear delayed by L/u)"),
+    ("Motor Excitation (hub-motor force, front and rear)", "`motor_front`, `motor_rear` (HubMotor.fmu)"),
+    ("State Function (state, controlled and constrained output matrices; the state-feedback gain)",
+     "`body` (HalfCar.fmu, eq. (9), exact ZOH) and `ctrl` (Controller.fmu, u = K x with K from "
+     "`python -m synthesis seed000_hinf`)"),
+    ("Output Function (time histories, max \\|response\\| per speed)",
+     "the recorded outputs and `metrics.json` (orchestrator.results)"),
+    ("all_data_bump (all results as data and plots)", "`results/<scenario>/` (CSV, JSON, PNG)"),
+)
+
+
+def seed000_fig2(figdir):
+    """Seed 000 Fig. 2: the wired system of scenarios/bump40.yaml (case active) as a block
+    diagram (``python -m orchestrator diagram``); None (with a warning) without Graphviz."""
+    from orchestrator.diagram import DiagramToolError, write_diagram
+    from orchestrator.plan import validate
+    scen, plans = validate(ROOT / "scenarios" / "bump40.yaml")
+    out = figdir / "seed000_fig2_diagram.svg"
+    try:
+        write_diagram(scen, plans, out, case="active")
+    except DiagramToolError as e:
+        print(f"reproduce: warning: the block diagram is not drawn: {e}", file=sys.stderr)
+        return None
+    return {"file": out.name, "case": "active", "gs_order": [
+        plans[1].instances[i].name for i in plans[1].gs_order]}
+
+
 def seed000_fig3(figdir, speed_kmh=40.0, duration=0.3, step=1e-5):
     """Seed 000 Fig. 3: HubMotor FMU force for e_r = 0, 10 %, 20 % (time history, spectrum)."""
     import hubmotor_fig3 as hf
@@ -474,6 +504,21 @@ def write_report(out, data, elapsed):
     # ---- seed 000 Fig. 3
     f3 = data["fig3"]
     w("## Seed 000 (Li Jie et al., half car with in-wheel motors)\n")
+    w("### Fig. 2 — the block diagram\n")
+    f2d = data.get("fig2_diagram")
+    if f2d:
+        w(f"![Fig. 2: block diagram of scenarios/bump40.yaml]({fig}/{f2d['file']})\n")
+        w("The paper's Fig. 2 is its MATLAB/Simulink model; ours is drawn from "
+          "`scenarios/bump40.yaml`, case active, by `python -m orchestrator diagram "
+          "scenarios/bump40.yaml --case active -o OUT.svg` (Gauss-Seidel order "
+          + " → ".join(f2d["gs_order"]) + "; orange: the direct-feedthrough chain "
+          "body.x → ctrl.y ⇒ ctrl.u → body.F_act resolved within each communication point). "
+          "The paper's blocks (sec. 4.1) and ours:\n")
+        w(table(("paper's Fig. 2 block", "here"), FIG2_BLOCKS))
+        w("")
+    else:
+        w("Not drawn: Graphviz (`dot`) was not found when this report was made "
+          "(`apt-get install graphviz`; `.ci/run` installs it).\n")
     w("### Fig. 3 — hub-motor vertical force, e_r = 0, 10 %, 20 % at 40 km/h\n")
     w(f"![Fig. 3]({fig}/seed000_fig3_motor_force.png)\n")
     w(f"HubMotor FMU alone (`docs/scripts/hubmotor_fig3.py` functions), force_model "
@@ -869,7 +914,8 @@ def main(argv=None):
         return 2 if isinstance(e, (ScenarioError, FileNotFoundError, ValueError)) else 1
     plant = quarter_car()
     h = runs["seed001_sine"][0].step
-    data = {"fig3": seed000_fig3(figdir),
+    data = {"fig2_diagram": seed000_fig2(figdir),
+            "fig3": seed000_fig3(figdir),
             "fig4": seed000_fig4(runs["bump40"][1], figdir),
             "fig5": seed000_fig5(runs["gbt4970_sweep"][1], figdir),
             "nonlinear": seed000_nonlinear(nl_speeds, nl_cases, figdir)}
