@@ -109,8 +109,6 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
     SimulationError
         The first failed run (its message carries the FMU's log).
     """
-    from tqdm import tqdm
-
     t_start = time.perf_counter()
     if loop is None:
         loop = default_loop()      # compiles in this process once, before any fork
@@ -125,7 +123,7 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
              for i, p in enumerate(plans)]
     out = [None] * len(plans)
     rss: dict = {}
-    bar = tqdm(total=len(plans), desc=desc, disable=not progress, unit="run", leave=False)
+    bar = _bar(len(plans), desc, progress)
     errors = []
     backend = "dask" if dask is not None else ("serial" if jobs == 1 or len(plans) == 1
                                                else f"pool({min(jobs, len(plans))})")
@@ -161,6 +159,24 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
         i, err = errors[0]
         raise _WorkerFailure(err)
     return out
+
+
+class _NoBar:
+    """What run_many uses of a tqdm bar, doing nothing (``--quiet``: tqdm is not imported)."""
+
+    def update(self, n=1):  # noqa: D102
+        pass
+
+    def close(self):  # noqa: D102
+        pass
+
+
+def _bar(total, desc, progress):
+    """A tqdm progress bar on stderr, or :class:`_NoBar` (tqdm imported only when shown)."""
+    if not progress:
+        return _NoBar()
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="run", leave=False)
 
 
 def _chunk(tasks):
