@@ -349,6 +349,21 @@ def main(argv=None) -> int:
     rows.append(("f1", "fused C loop", "bump40", len(bump), n_bump, t_f1,
                  f"thread CPU; recorded values bit-identical to the co-simulation: {same_f1}"))
     costs = fused.block_costs(bump[-1])
+    # one sweep run in this process, CPU: the whole master.run, its metrics with the scenario's
+    # limits (what a pool worker computes per run), the fused loop
+    pm = allp[len(allp) // 2]
+    per_run = {}
+    for key, fn in (("run", lambda: master.run(pm)),
+                    ("metrics", lambda: metrics(pm.record_names, pm.record_units, pr.values,
+                                                time=pr.time, limits=scen_s.limits)),
+                    ("fused", lambda: fused.run_timed(pm))):
+        pr = master.run(pm) if key == "metrics" else None
+        best_t = float("inf")
+        for _ in range(R):
+            t = time.process_time()
+            fn()
+            best_t = min(best_t, time.process_time() - t)
+        per_run[key] = best_t
     load_f = _load()
 
     # ---------------------------------------------------------------- (g) whole commands
@@ -410,6 +425,11 @@ def main(argv=None) -> int:
           f"{us_cpu_a:.3f} us = {us_cpu_a / us_f:.2f}x the fused C loop's {us_f:.3f} us; "
           f"the compiled master loop alone on bump40 (b) {us['b']:.3f} us = "
           f"{us['b'] / us['f1']:.2f}x the fused loop's {us['f1']:.3f} us (f1).")
+    print(f"\nOne sweep run ({pm.run_id}, {pm.n_steps} steps) in this process, CPU: "
+          f"master.run {1e3 * per_run['run']:.2f} ms (instantiation, initialization, the "
+          f"compiled loop, teardown), its metrics with the scenario's limits "
+          f"{1e3 * per_run['metrics']:.2f} ms, the fused loop with its setup "
+          f"{1e3 * per_run['fused']:.2f} ms.")
     print(f"\nCost of each block alone, ns per macro step (bump40 case '{bump[-1].case}', "
           f"{bump[-1].n_steps} steps on the inputs of the closed loop; thread CPU time): its "
           "FMI calls of the orchestrator's macro step (fmi2DoStep only; with the fmi2GetReal "

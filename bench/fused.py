@@ -430,7 +430,7 @@ def cpu_seconds(fn):
     return lib.fused_cpu() - a, r
 
 
-def block_costs(plan, n=None):
+def block_costs(plan, n=None, repeat=3):
     """Cost of each block alone: its calls of the co-simulation's macro step, and its hooks.
 
     Each block is instantiated by fmpy as the orchestrator does (same parameters) and makes,
@@ -445,6 +445,8 @@ def block_costs(plan, n=None):
     plan : Plan
     n : int, optional
         Steps (default: the plan's).
+    repeat : int
+        Each figure is the minimum over this many timings (a shared machine only adds time).
 
     Returns
     -------
@@ -504,13 +506,18 @@ def block_costs(plan, n=None):
             f = {x: ctypes.cast(fns.get(x) or getattr(fmu, x), c_void_p).value
                  for x in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal")}
             comp = fmu.component if isinstance(fmu.component, int) else fmu.component.value
-            sec = lib.fused_time_fmi(comp, f["fmi2DoStep"], f["fmi2GetReal"], f["fmi2SetReal"],
-                                     mode, plan.start, plan.step, n, len(ops),
-                                     ops_a.ctypes.data, vr_a.ctypes.data, vals.shape[1],
-                                     vals.ctypes.data, buf.ctypes.data)
-            if sec < 0:
-                raise RuntimeError(f"{spec.name}: an FMI call failed while timing {key}")
-            res[key] = 1e9 * sec / n
+            best = float("inf")
+            for r in range(max(1, repeat)):
+                # the instance steps on from where the last timing stopped: from t0 + r n h
+                sec = lib.fused_time_fmi(comp, f["fmi2DoStep"], f["fmi2GetReal"],
+                                         f["fmi2SetReal"], mode, plan.start + r * n * plan.step,
+                                         plan.step, n, len(ops), ops_a.ctypes.data,
+                                         vr_a.ctypes.data, vals.shape[1], vals.ctypes.data,
+                                         buf.ctypes.data)
+                if sec < 0:
+                    raise RuntimeError(f"{spec.name}: an FMI call failed while timing {key}")
+                best = min(best, sec)
+            res[key] = 1e9 * best / n
             fmu.terminate()
             fmu.freeInstance()
         sysm = System(plan)
@@ -520,10 +527,10 @@ def block_costs(plan, n=None):
             ptrs = (c_void_p * max(1, len(hn)))(*[sysm.ptr(f"{spec.name}.{x}") for x in hn])
             b = sysm.block[spec.name]
             for wo, key in ((0, "hooks step"), (1, "hooks step+outputs")):
-                sec = lib.fused_time_hooks(_HOOK_ID[b], sysm.inst[spec.name], wo, plan.start,
-                                           plan.step, n, len(hn), ctypes.addressof(ptrs),
-                                           hv.ctypes.data)
-                res[key] = 1e9 * sec / n
+                res[key] = 1e9 * min(
+                    lib.fused_time_hooks(_HOOK_ID[b], sysm.inst[spec.name], wo, plan.start,
+                                         plan.step, n, len(hn), ctypes.addressof(ptrs),
+                                         hv.ctypes.data) for _ in range(max(1, repeat))) / n
         finally:
             sysm.free()
         out[spec.name] = res
