@@ -276,30 +276,6 @@ class Diagram:
             raise DiagramToolError(f"dot failed (exit {e.returncode}): {msg}") from None
 
 
-def choose_plan(scen, plans, case):
-    """The plan of ``case`` (required when the scenario has several cases).
-
-    Raises
-    ------
-    ScenarioError
-        No case given for a scenario with several, or an unknown case.
-    """
-    f = str(scen.path)
-    names = [p.case for p in plans]
-    if case is None:
-        if len(plans) > 1:
-            raise ScenarioError([Problem(f, "cases", f"the scenario has {len(plans)} cases "
-                                         f"({', '.join(names)}); choose one with --case NAME")])
-        return plans[0]
-    if case not in names:
-        import difflib
-        m = difflib.get_close_matches(case, names, n=1, cutoff=0.5)
-        hint = f" (did you mean '{m[0]}'?)" if m else ""
-        raise ScenarioError([Problem(f, "--case", f"no case '{case}'{hint}; cases: "
-                                     f"{', '.join(names)}")])
-    return next(p for p in plans if p.case == case)
-
-
 def write_diagram(scen, plans, output, case=None):
     """Draw one case and write it to ``output`` (format from its suffix), atomically.
 
@@ -329,7 +305,8 @@ def write_diagram(scen, plans, output, case=None):
     if fmt not in FORMATS:
         raise ScenarioError([Problem(str(out), "-o", f"'{out.suffix or out.name}': expected "
                                      "a file ending in .svg, .png or .pdf")])
-    plan = choose_plan(scen, plans, case)
+    from .plan import case_plan
+    plan = case_plan(scen, plans, case)
     data = Diagram(scen, plan).render(fmt)
     from .results import atomic_write
     return atomic_write(out, data)

@@ -811,3 +811,38 @@ def validate(path, out_dir=None):
         raise ScenarioError(problems)
     plans = resolve(scen, problems)
     return scen, plans
+
+
+def case_plan(scen, plans, case=None):
+    """The plan of ``case`` (``--case NAME`` of export-ssp and diagram).
+
+    Parameters
+    ----------
+    scen : Scenario
+    plans : list of Plan
+        One per case (:func:`validate`).
+    case : str, optional
+        Required when the scenario has more than one case.
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    ScenarioError
+        No case given for a scenario with several, or an unknown case (with the closest name).
+    """
+    f = str(scen.path)
+    names = [p.case for p in plans]
+    if case is None:
+        if len(plans) > 1:
+            raise ScenarioError([Problem(f, "cases", f"the scenario has {len(plans)} cases "
+                                         f"({', '.join(names)}); choose one with --case NAME")])
+        return plans[0]
+    if case not in names:
+        m = difflib.get_close_matches(case, names, n=1, cutoff=0.5)
+        hint = f" (did you mean '{m[0]}'?)" if m else ""
+        raise ScenarioError([Problem(f, "--case", f"no case '{case}'{hint}; cases: "
+                                     f"{', '.join(names)}")])
+    return next(p for p in plans if p.case == case)

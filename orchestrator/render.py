@@ -31,8 +31,21 @@ import traceback
 _POLL = 0.5
 
 
-def _parent_gone(ppid):
-    return os.getppid() != ppid
+def _jobs(conn, ppid):
+    """The messages arriving on ``conn`` (bytes), until the end marker, EOF or the death of
+    the process ``ppid`` (checked every :data:`_POLL` seconds)."""
+    while True:
+        if not conn.poll(_POLL):
+            if os.getppid() != ppid:
+                return
+            continue
+        try:
+            data = conn.recv_bytes()
+        except (EOFError, OSError):
+            return
+        if not data:                   # end marker
+            return
+        yield data
 
 
 def _imports():
@@ -57,17 +70,7 @@ def _helper_loop(conn, ppid):
     Per job: send the measurements of its panels (or None if it has none or failed), receive
     the first renderer's, place the panels, draw, send the pixels (or None).
     """
-    while True:
-        if not conn.poll(_POLL):
-            if _parent_gone(ppid):
-                return
-            continue
-        try:
-            data = conn.recv_bytes()
-        except (EOFError, OSError):
-            return
-        if not data:
-            return
+    for data in _jobs(conn, ppid):
         try:
             pf = _build(pickle.loads(data)[1], column=1)
             ok = pf is not None and pf.columns == 2
@@ -141,17 +144,7 @@ def _main_loop(conn, ppid):
         b.close()
         helper, helper_pid = a, pid
     try:
-        while True:
-            if not conn.poll(_POLL):
-                if _parent_gone(ppid):
-                    return
-                continue
-            try:
-                data = conn.recv_bytes()
-            except (EOFError, OSError):
-                return
-            if not data:                   # end marker
-                return
+        for data in _jobs(conn, ppid):
             if helper is not None:
                 try:
                     helper.send_bytes(data)

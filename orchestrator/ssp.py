@@ -128,23 +128,12 @@ def describe(scenario, case=None, sweep_value=None) -> SystemDescription:
         The same problems ``python -m orchestrator validate`` reports, or a missing/unknown
         ``--case`` / ``--sweep-value``.
     """
-    from .plan import model_info, resolve, validate
+    from .plan import case_plan, model_info, resolve, validate
 
     scen, plans = validate(scenario)
     f = str(scen.path)
-    names = [p.case for p in plans]
-    if case is None:
-        if len(plans) > 1:
-            raise ScenarioError([Problem(f, "cases", f"the scenario has {len(plans)} cases "
-                                         f"({', '.join(names)}); choose one with --case NAME")])
-        case = names[0]
-    if case not in names:
-        import difflib
-        m = difflib.get_close_matches(case, names, n=1, cutoff=0.5)
-        hint = f" (did you mean '{m[0]}'?)" if m else ""
-        raise ScenarioError([Problem(f, "--case", f"no case '{case}'{hint}; cases: "
-                                     f"{', '.join(names)}")])
-    plan = next(p for p in plans if p.case == case)
+    plan = case_plan(scen, plans, case)
+    case = plan.case
     if scen.sweep is not None:
         vals = list(scen.sweep.values)
         if sweep_value is None:
