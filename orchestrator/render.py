@@ -48,6 +48,15 @@ def _jobs(conn, ppid):
         yield data
 
 
+def _die_with_parent():
+    """Linux: SIGKILL this process when its parent dies (elsewhere: the pipe's EOF)."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PDEATHSIG
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        pass
+
+
 def _imports():
     """Import what drawing and writing a PNG need (the renderer's start-up)."""
     import matplotlib.backends.backend_agg  # noqa: F401
@@ -130,17 +139,36 @@ def _main_loop(conn, ppid):
     from . import results
     _imports()
     helper, helper_pid = None, 0
+    kids = []
+
+    def stop(signum, frame):
+        # the parent gave up (abandon): the helper goes first and is reaped here, so that no
+        # process of the command outlives it, not even as a zombie
+        for k in kids:
+            try:
+                os.kill(k, signal.SIGKILL)
+                os.waitpid(k, 0)
+            except OSError:
+                pass
+        os._exit(1)
+    signal.signal(signal.SIGTERM, stop)
     if (os.cpu_count() or 1) > 1:
         from multiprocessing.connection import Pipe
         a, b = Pipe()
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})   # until kids is set
         pid = os.fork()
         if pid == 0:                       # the helper: forked after the imports
             try:
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                signal.pthread_sigmask(signal.SIG_SETMASK, old)
+                _die_with_parent()
                 conn.close()
                 a.close()
                 _helper_loop(b, os.getppid())
             finally:
                 os._exit(0)
+        kids.append(pid)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
         b.close()
         helper, helper_pid = a, pid
     try:
@@ -292,7 +320,8 @@ class Renderer:
             self._pid = None
 
     def abandon(self):
-        """Stop the renderer at once (the command failed before it plots)."""
+        """Stop the renderer at once (the command failed or was interrupted): SIGTERM, on
+        which the first renderer kills and reaps the second before it exits; then reaped."""
         if self._pid:
             try:
                 os.kill(self._pid, signal.SIGTERM)
