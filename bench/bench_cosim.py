@@ -135,6 +135,48 @@ print(json.dumps({"imports": t1 - t0, "validate": t2 - t1, "precheck": t3 - t2})
 """
 
 
+#: What a renderer process does for bump40's figure, by phase, CPU time in a fresh process.
+_PLOT_SCRIPT = """
+import json, sys, time
+cpu = time.process_time
+t = cpu()
+from orchestrator import render
+render._imports()                      # what a renderer imports before its first job
+imports = cpu() - t
+from orchestrator import results as R
+from orchestrator.plan import validate
+from orchestrator.sweep import run_many
+scen, plans = validate(sys.argv[1])
+runs = run_many(plans, jobs=1, progress=False, keep_series=True, limits=scen.limits)
+args = ([(p.label, t, p.record_names, p.record_units, v) for p, (m, (t, v)) in zip(plans, runs)],
+        [str(r) for r in scen.plot_time], [R.violations(m) for m, _ in runs])
+out = {"imports": imports}
+t = cpu(); a = R.time_histories_figure(*args, column=0); out["build"] = cpu() - t
+b = R.time_histories_figure(*args, column=1)
+t = cpu(); ma = a.measure(); a.layout(b.measure()); out["place"] = cpu() - t
+b.layout(ma)
+t = cpu(); left = a.rgba(); out["draw"] = cpu() - t
+right = b.rgba()
+t = cpu(); img = R.compose(a, left, right); png = a.png(img); out["png"] = cpu() - t
+t = cpu(); R.time_histories_figure(*args).png(); out["whole, one process"] = cpu() - t
+print(json.dumps(out))
+"""
+
+
+def _plot_phases(snap, repeat):
+    """CPU seconds of each renderer phase for bump40's figure (best of ``repeat`` processes)."""
+    import json
+    best = None
+    for _ in range(repeat):
+        r = subprocess.run([sys.executable, "-c", _PLOT_SCRIPT,
+                            str(snap / "scenarios" / "bump40.yaml")], cwd=ROOT,
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        ph = json.loads(r.stdout)
+        best = ph if best is None else {k: min(v, best[k]) for k, v in ph.items()}
+    return best, _load()
+
+
 def _commands(snap, repeat):
     """(g): whole commands as processes, interleaved ``repeat`` times.
 
@@ -368,6 +410,7 @@ def main(argv=None) -> int:
 
     # ---------------------------------------------------------------- (g) whole commands
     cmd_rows, phases = _commands(snap, R)
+    plot_ph, load_ph = _plot_phases(snap, R)
 
     # ---------------------------------------------------------------- memory
     mem = {}
@@ -466,6 +509,10 @@ def main(argv=None) -> int:
         print(f"| ({k}) | {what} | {wall:.3f} | {cpu:.3f} | {load:.2f} | {wall / floor:.2f} |")
     r_b, r_s = g["g1"][1] / g["g2"][1], g["g3"][1] / g["g4"][1]
     print(f"\nWith plots / --no-plots: bump40 {r_b:.2f}x, sweep {r_s:.2f}x.")
+    print(f"\nbump40's figure in a renderer, CPU time by phase (fresh process, best of {R}, "
+          f"load {load_ph:.2f}): " + ", ".join(f"{k} {v:.3f} s" for k, v in plot_ph.items())
+          + " (build, place and draw: one column, done by each of the two renderers; "
+          "'whole, one process': the figure drawn without the renderers).")
     print("\nValidation inside a run (fresh process; imports of the orchestrator, numpy and "
           "fmpy separate):\n")
     print("| scenario | imports [s] | validate + limits [s] | FMU parameter check [s] | "
