@@ -29,52 +29,12 @@ import os
 import zipfile
 from pathlib import Path
 
-__all__ = ["REL_TOL", "KEY", "parse", "problems", "records"]
+__all__ = ["REL_TOL", "KEY", "problems", "records"]
 
 #: relative tolerance of the parameter comparison (float noise only)
 REL_TOL = 1e-9
 #: the scenario key declaring a deliberate mismatch
-KEY = "design_mismatch"
-_SCHEMA = ("reason", "allow")
-
-
-def parse(ck, raw, ref_of):
-    """Check a ``design_mismatch:`` mapping.
-
-    Parameters
-    ----------
-    ck : orchestrator.scenario._Checker
-        Collects the problems.
-    raw : dict or None
-    ref_of : callable
-        ``ref_of(text, path) -> Ref or None``.
-
-    Returns
-    -------
-    dict or None
-        ``{"reason": str, "allow": tuple of Ref or None}``; None when not declared.
-    """
-    if raw is None:
-        return None
-    if not isinstance(raw, dict):
-        ck.add(KEY, f"expected a mapping {{reason: text, allow: [instance.parameter, ...]}}, "
-               f"got {raw!r}")
-        return None
-    ck.keys(raw, _SCHEMA, KEY)
-    reason = raw.get("reason")
-    if not isinstance(reason, str) or not reason.strip():
-        ck.add(f"{KEY}.reason", f"expected a text saying why the controller deliberately runs "
-               f"on a car other than its design's (a robustness or Monte-Carlo study), got {reason!r}")
-        reason = ""
-    allow = raw.get("allow")
-    if allow is not None:
-        if not isinstance(allow, list) or not allow:
-            ck.add(f"{KEY}.allow", f"expected a list of 'instance.parameter', got {allow!r}")
-            allow = None
-        else:
-            allow = tuple(r for r in (ref_of(s, f"{KEY}.allow[{i}]") for i, s in enumerate(allow))
-                          if r is not None)
-    return {"reason": reason.strip(), "allow": allow}
+KEY = "design_mismatch"      # read and checked by orchestrator.scenario._design_mismatch
 
 
 def _shown(p) -> str:
@@ -159,7 +119,7 @@ def _sweep_text(scen, ref) -> str:
 def _analyse(scen, plans) -> dict:
     """``{case: [entry, ...]}``: one entry per designed controller of the case (gains file, or
     a synthesis-built controller FMU without one)."""
-    from .plan import model_info   # lazy: plan imports scenario, which imports this module
+    from .plan import model_info
     out = {}
     for plan in plans:
         case = scen.case(plan.case)

@@ -6,7 +6,20 @@ with code 2. A failure while FMUs are being stepped is a :class:`SimulationError
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import difflib
+from dataclasses import dataclass, field
+
+#: Messages longer than this are shortened when shown (a bad value can be a huge list).
+_MAX_SHOWN = 600
+
+
+def closest(word, choices) -> str:
+    """`` (did you mean 'x'?)`` for the choice closest to ``word``, or ``""``.
+
+    Choices that are not text (a YAML key such as ``1`` or ``on``) are compared as text.
+    """
+    m = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.5)
+    return f" (did you mean '{m[0]}'?)" if m else ""
 
 
 @dataclass(frozen=True)
@@ -21,15 +34,22 @@ class Problem:
         Key path inside the scenario, e.g. ``cases.active.parameters.ctrl.gains``.
     message : str
         What is wrong: the bad value and what was expected.
+    derived : bool
+        A consequence of another problem (e.g. a variable plotted but no longer recorded
+        because a child replaced ``record``): listed after the causes.
     """
 
     file: str
     path: str
     message: str
+    derived: bool = field(default=False, compare=False)
 
     def __str__(self) -> str:
         where = f"{self.file}: {self.path}" if self.path else f"{self.file}"
-        return f"{where}: {self.message}"
+        msg = self.message
+        if len(msg) > _MAX_SHOWN:
+            msg = f"{msg[:_MAX_SHOWN - 100]} ... {msg[-80:]} ({len(msg)} characters)"
+        return f"{where}: {msg}"
 
 
 class ScenarioError(Exception):
@@ -42,7 +62,8 @@ class ScenarioError(Exception):
     """
 
     def __init__(self, problems):
-        self.problems = list(problems)
+        # causes first, their consequences after (stable: otherwise in the order found)
+        self.problems = sorted(problems, key=lambda p: p.derived)
         super().__init__("\n".join(str(p) for p in self.problems))
 
     def report(self) -> str:

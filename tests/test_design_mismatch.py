@@ -46,20 +46,24 @@ def test_changed_body_parameter_is_reported_with_both_values_and_files(tmp_path,
     f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\nparameters:\n  body: {{{param}: {value}}}\n")
     rc, err, _ = _validate(capsys, f)
     assert rc == 2, err
+    # bump40 has two active cases: 'active' (seed000_refined) and 'hinf' (seed000_hinf)
     lines = [ln for ln in err.splitlines() if f"body.{param} = {design}" in ln]
-    assert len(lines) == 1, err
-    ln = lines[0]
+    assert len(lines) == 2, err
     run = {"m_s": "1400 kg", "k_sf": "25000 N/m", "L_f": "1.2 m"}[param]
-    assert f"with {run}" in ln
-    assert "gains/seed000_hinf.json" in ln and "s.yaml: parameters.body." + param in ln
-    assert "design_mismatch" in ln
+    for ln, (case, gains) in zip(lines, (("active", "gains/seed000_refined.json"),
+                                         ("hinf", "gains/seed000_hinf.json"))):
+        assert f"case '{case}'" in ln and gains in ln, ln
+        assert f"with {run}" in ln
+        assert "s.yaml: parameters.body." + param in ln
+        assert "design_mismatch" in ln
 
 
 def test_every_difference_is_one_problem(tmp_path, capsys):
     f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\n"
                   "parameters:\n  body: {m_s: 1400, I_s: 2000, k_tr: 250000}\n")
     rc, err, _ = _validate(capsys, f)
-    assert rc == 2 and err.startswith("3 problems found")
+    # three differences for each of bump40's two active cases
+    assert rc == 2 and err.startswith("6 problems found")
 
 
 def test_matching_body_and_unit_conversion_stay_quiet(tmp_path, capsys):
@@ -88,7 +92,9 @@ def test_declaration_allows_only_what_it_lists(tmp_path, capsys):
                   "design_mismatch: {reason: robustness to payload, allow: [body.m_s]}\n"
                   "parameters:\n  body: {m_s: 1400, k_sf: 20000}\n")
     rc, err, _ = _validate(capsys, f)
-    assert rc == 2 and err.startswith("1 problem found") and "body.k_sf = 18000 N/m" in err
+    # k_sf (not allowed) for each of bump40's two active cases; m_s (allowed) for neither
+    assert rc == 2 and err.startswith("2 problems found") and "body.k_sf = 18000 N/m" in err
+    assert "body.m_s" not in err
 
 
 @pytest.mark.parametrize("text,words", [
@@ -128,7 +134,8 @@ def test_swapped_controller_fmu_carries_its_design(tmp_path, capsys):
                   "cases:\n  active:\n    parameters: {ctrl: {gains: null}}\n"
                   f"    instances: {{ctrl: {{fmu: {fmu}}}}}\n")
     rc, err, _ = _validate(capsys, f)
-    assert rc == 2 and err.startswith("1 problem found"), err
+    # the swapped FMU in 'active', and bump40's 'hinf' case (gains/seed000_hinf.json)
+    assert rc == 2 and err.startswith("2 problems found"), err
     assert "s.yaml: cases.active.instances.ctrl.fmu" in err
     assert "(fmus/Controller_seed000_hinf.fmu) was designed for body.m_s = 690 kg" in err
     assert "with 1400 kg" in err
@@ -146,12 +153,13 @@ def test_metrics_record_the_design_and_the_allowed_mismatch(tmp_path):
                   "design_mismatch: {reason: payload study}\nparameters:\n  body: {m_s: 1400}\n")
     m = _metrics(tmp_path, f)
     assert m["cases"]["passive"]["design"] is None
-    d = m["cases"]["active"]["design"]
-    assert d["design"] == "seed000_hinf" and d["plant"] == "HalfCar" and d["body"] == "body"
-    assert d["spec"] == "synthesis/designs/seed000_hinf.yaml"
-    assert [(x["parameter"], x["design"], x["run"]) for x in d["differences"]] == [
-        ("body.m_s", 690.0, 1400.0)]
-    assert d["allowed"] == {"reason": "payload study", "allow": None}
+    for case, design in (("active", "seed000_refined"), ("hinf", "seed000_hinf")):
+        d = m["cases"][case]["design"]
+        assert d["design"] == design and d["plant"] == "HalfCar" and d["body"] == "body"
+        assert d["spec"] == f"synthesis/designs/{design}.yaml"
+        assert [(x["parameter"], x["design"], x["run"]) for x in d["differences"]] == [
+            ("body.m_s", 690.0, 1400.0)]
+        assert d["allowed"] == {"reason": "payload study", "allow": None}
 
 
 def test_sweep_metrics_record_the_declared_study(tmp_path):

@@ -274,7 +274,7 @@ def test_baked_gains_equal_gains_set_as_parameters(wine_runs):
     """Controller_<design>.fmu (gains written into the FMU) = Controller.fmu + gains file."""
     runs = {(p.scenario, p.case): w for p, w, _ in wine_runs}
     for v in (2, 3):
-        for scen, baked, given in ((f"bump40_fmi{v}", "baked", "active"),
+        for scen, baked, given in ((f"bump40_fmi{v}", "baked", "hinf"),
                                    (f"quartercar_fmi{v}", "seed001_full_sof", "full_sof"),
                                    (f"quartercar_fmi{v}", "seed001_ff_sof", "ff_sof")):
             assert np.array_equal(runs[(scen, baked)], runs[(scen, given)]), (scen, baked)
