@@ -117,6 +117,7 @@ def _parser():
                    help="file to write (format from the suffix)")
     d.add_argument("--case", metavar="NAME", default=None,
                    help="the case to draw (required when the scenario has several)")
+    _add_size_limit(d)
     return p
 
 

@@ -162,8 +162,7 @@ def test_jacobi_levels_and_png_pdf(tmp_path, fmu_path):
     src = (ROOT / "scenarios" / "bump40.yaml").read_text()
     p = tmp_path / "j.yaml"
     base = (ROOT / "scenarios" / "base" / "halfcar.yaml").resolve()
-    gains = (ROOT / "gains" / "seed000_hinf.json").resolve()
-    src = src.replace("../gains/seed000_hinf.json", str(gains))
+    src = src.replace("../gains/", str((ROOT / "gains").resolve()) + "/")
     p.write_text(src.replace("extends: base/halfcar.yaml", f"extends: {base}") +
                  "experiment: {start: 0.0, stop: 0.1, step: 1.0e-4, algorithm: jacobi}\n")
     out = tmp_path / "j.svg"

@@ -238,7 +238,8 @@ def test_cli_renderer_png_equals_in_process(tmp_path, fmu_path):
     assert r.returncode == 0, r.stderr
     assert main(["run", str(scen), "--quiet", "--out", str(b)]) == 0
     names = sorted(p.name for p in a.iterdir())
-    assert names == ["active.csv", "metrics.json", "passive.csv", "time_histories.png"]
+    cases = yaml.safe_load(scen.read_text())["cases"]
+    assert names == sorted([f"{c}.csv" for c in cases] + ["metrics.json", "time_histories.png"])
     assert names == sorted(p.name for p in b.iterdir())
     for n in names:
         assert (a / n).read_bytes() == (b / n).read_bytes(), n

@@ -84,7 +84,7 @@ FIG2_BLOCKS = (
     ("Motor Excitation (hub-motor force, front and rear)", "`motor_front`, `motor_rear` (HubMotor.fmu)"),
     ("State Function (state, controlled and constrained output matrices; the state-feedback gain)",
      "`body` (HalfCar.fmu, eq. (9), exact ZOH) and `ctrl` (Controller.fmu, u = K x with K from "
-     "`python -m synthesis seed000_hinf`)"),
+     "the synthesis, `gains/*.json`)"),
     ("Output Function (time histories, max \\|response\\| per speed)",
      "the recorded outputs and `metrics.json` (orchestrator.results)"),
     ("all_data_bump (all results as data and plots)", "`results/<scenario>/` (CSV, JSON, PNG)"),
@@ -103,8 +103,12 @@ def seed000_fig2(figdir):
     except DiagramToolError as e:
         print(f"reproduce: warning: the block diagram is not drawn: {e}", file=sys.stderr)
         return None
-    return {"file": out.name, "case": "active", "gs_order": [
-        plans[1].instances[i].name for i in plans[1].gs_order]}
+    from orchestrator.plan import case_plan
+    plan = case_plan(scen, plans, "active")
+    return {"file": out.name, "case": "active", "gains": sorted(
+        {Path(v.source).name for vals in scen.case("active").parameters.values()
+         for v in vals.values() if v.source != "scenario"}),
+        "gs_order": [plan.instances[i].name for i in plan.gs_order]}
 
 
 def seed000_fig3(figdir, speed_kmh=40.0, duration=0.3, step=1e-5):
@@ -522,7 +526,8 @@ def write_report(out, data, elapsed):
     if f2d:
         w(f"![Fig. 2: block diagram of scenarios/bump40.yaml]({fig}/{f2d['file']})\n")
         w("The paper's Fig. 2 is its MATLAB/Simulink model; ours is drawn from "
-          "`scenarios/bump40.yaml`, case active, by `python -m orchestrator diagram "
+          "`scenarios/bump40.yaml`, case active (gains " + ", ".join(f"`{g}`" for g in f2d["gains"])
+          + "), by `python -m orchestrator diagram "
           "scenarios/bump40.yaml --case active -o OUT.svg` (Gauss-Seidel order "
           + " → ".join(f2d["gs_order"]) + "; orange: the direct-feedthrough chain "
           "body.x → ctrl.y ⇒ ctrl.u → body.F_act resolved within each communication point). "
