@@ -123,11 +123,12 @@ _VALIDATION_SCRIPT = """
 import json, sys, time
 t0 = time.perf_counter()
 from orchestrator.plan import validate
-from orchestrator.limits import unmatched
+from orchestrator.size import Budget
+from orchestrator.designcheck import problems as design_problems
 from orchestrator.precheck import check_parameters
 t1 = time.perf_counter()
-scen, plans = validate(sys.argv[1])
-assert not unmatched(scen, plans)
+scen, plans = validate(sys.argv[1], None, Budget())     # as orchestrator.cli._validate
+assert not design_problems(scen, plans)
 t2 = time.perf_counter()
 assert not check_parameters(scen, plans)
 t3 = time.perf_counter()
@@ -515,7 +516,7 @@ def main(argv=None) -> int:
           "'whole, one process': the figure drawn without the renderers).")
     print("\nValidation inside a run (fresh process; imports of the orchestrator, numpy and "
           "fmpy separate):\n")
-    print("| scenario | imports [s] | validate + limits [s] | FMU parameter check [s] | "
+    print("| scenario | imports [s] | validate (incl. limits, sizes, designs) [s] | FMU parameter check [s] | "
           "validation / run --no-plots |")
     print("|---|---|---|---|---|")
     frac = {}
