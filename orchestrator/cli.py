@@ -145,8 +145,9 @@ def main(argv=None, background_plots=False) -> int:
         renderer = start()          # before numpy and fmpy: its imports overlap with ours
     code = EXIT_SIM
     try:
+        args.renderer = renderer
         with interrupt.handled():
-            code = _main(args, renderer)
+            code = _main(args)
             return code
     except KeyboardInterrupt as e:
         note = getattr(e, "orchestrator_note", None) or "nothing was written"
@@ -166,8 +167,9 @@ def main(argv=None, background_plots=False) -> int:
                 renderer.abandon()
 
 
-def _main(args, renderer=None) -> int:
-    """:func:`main` after parsing: validate, then run or report (exit code)."""
+def _main(args) -> int:
+    """:func:`main` after parsing: validate, then run or report (exit code); ``args.renderer``:
+    the renderer processes of ``run``, if any."""
     if args.command == "export-ssp":
         return _export_ssp(args)
     try:
@@ -211,7 +213,7 @@ def _main(args, renderer=None) -> int:
             decimate=args.decimate, plots=not args.no_plots,
             loop="python" if args.python_loop else None, dask=args.dask,
             record_every=args.record_every, fail_fast=args.fail_fast, resume=args.resume,
-            renderer=renderer)
+            renderer=getattr(args, "renderer", None))
     except ScenarioError as e:
         print(e.report(), file=sys.stderr)
         return EXIT_INPUT
