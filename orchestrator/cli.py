@@ -140,11 +140,11 @@ def main(argv=None, background_plots=False) -> int:
     """
     args = _parser().parse_args(argv)
     renderer = None
-    if background_plots and args.command == "run" and not args.no_plots:
-        from .render import start
-        renderer = start()          # before numpy and fmpy: its imports overlap with ours
     code = EXIT_SIM
     try:
+        if background_plots and args.command == "run" and not args.no_plots:
+            from .render import start
+            renderer = start()      # before numpy and fmpy: its imports overlap with ours
         args.renderer = renderer
         with interrupt.handled():
             code = _main(args)

@@ -377,6 +377,9 @@ def start():
         code = 0
         try:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+            _die_with_parent()             # the command ended (even by a signal): so do we
+            if os.getppid() != ppid:
+                os._exit(0)
             parent.close()
             # never hold the caller's terminal or pipes (a caller capturing our output waits
             # for them to close); errors are reported through the connection
