@@ -372,24 +372,45 @@ def start():
     ppid = os.getpid()
     sys.stdout.flush()
     sys.stderr.flush()
-    pid = os.fork()
-    if pid == 0:
-        code = 0
-        try:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            _die_with_parent()             # the command ended (even by a signal): so do we
-            if os.getppid() != ppid:
-                os._exit(0)
-            parent.close()
-            # never hold the caller's terminal or pipes (a caller capturing our output waits
-            # for them to close); errors are reported through the connection
-            null = os.open(os.devnull, os.O_RDWR)
-            for fd in (0, 1, 2):
-                os.dup2(null, fd)
-            _main_loop(child, ppid)
-        except BaseException:  # noqa: BLE001 - a renderer never reports to the terminal
-            code = 1
-        finally:
-            os._exit(code)
+    # SIGINT/SIGTERM held around the fork, so that the child ignores them before it can
+    # receive one; an interrupt already pending in Python when it forks is raised in the child
+    # too: any exception in the child ends it here (checked by pid, whatever line it hit)
+    sigs = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    pid = -1
+    try:
+        pid = os.fork()
+        if pid == 0:
+            _child(parent, child, ppid, old)
+    except BaseException:
+        if os.getpid() != ppid:
+            os._exit(1)
+        raise
+    finally:
+        if os.getpid() == ppid:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
     child.close()
     return Renderer(parent, pid)
+
+
+def _child(parent, child, ppid, mask):
+    """The first renderer's process, right after the fork; never returns."""
+    code = 0
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)    # the parent handles Ctrl-C
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        _die_with_parent()             # the command ended (even by a signal): so do we
+        if os.getppid() != ppid:
+            os._exit(0)
+        parent.close()
+        # never hold the caller's terminal or pipes (a caller capturing our output waits for
+        # them to close); errors are reported through the connection
+        null = os.open(os.devnull, os.O_RDWR)
+        for fd in (0, 1, 2):
+            os.dup2(null, fd)
+        _main_loop(child, ppid)
+    except BaseException:  # noqa: BLE001 - a renderer never reports to the terminal
+        code = 1
+    finally:
+        os._exit(code)
