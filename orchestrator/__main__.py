@@ -4,7 +4,8 @@ import sys
 
 try:
     from .cli import main
-    code = main()
+    # the command line process: plots may be drawn by renderer processes beside the simulation
+    code = main(background_plots=True)
 except KeyboardInterrupt:          # Ctrl-C before main() took over the signals
     print("interrupted (SIGINT); nothing was written", file=sys.stderr)
     code = 130

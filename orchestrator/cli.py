@@ -1,4 +1,4 @@
-"""Command line: ``python -m orchestrator {run,validate,export-ssp} SCENARIO``.
+"""Command line: ``python -m orchestrator {run,validate,export-ssp,diagram} SCENARIO``.
 
 Exit codes: 0 success, 1 simulation failure (a run failed; the others' results are written),
 2 bad input (scenario, FMU or gains file, options, a results folder in use), 130 interrupted
@@ -103,15 +103,35 @@ def _parser():
                    help="the case to export (required when the scenario has several)")
     e.add_argument("--sweep-value", type=float, metavar="V", default=None,
                    help="for a scenario with a sweep: the sweep value to bind")
+    d = sub.add_parser("diagram", help="draw one case as a block diagram (Graphviz)",
+                       description="Validate the scenario and draw one case as a block "
+                       "diagram: a block per instance (FMU, the parameters the case sets, "
+                       "gains file), its ports by name, an arrow per connection (arrays once, "
+                       "with their width), the master's evaluation order and the "
+                       "direct-feedthrough paths. Needs Graphviz's dot "
+                       "(docs/scenario-format.md, 'Block diagram').",
+                       epilog="exit codes: 0 written, 1 Graphviz missing or failed, 2 bad input "
+                       "(nothing written)")
+    d.add_argument("scenario", help="scenario YAML file")
+    d.add_argument("-o", "--output", required=True, metavar="OUT.svg|.png|.pdf",
+                   help="file to write (format from the suffix)")
+    d.add_argument("--case", metavar="NAME", default=None,
+                   help="the case to draw (required when the scenario has several)")
+    _add_size_limit(d)
     return p
 
 
-def main(argv=None) -> int:
+def main(argv=None, background_plots=False) -> int:
     """Entry point.
 
     Parameters
     ----------
     argv : list of str, optional
+    background_plots : bool
+        ``run``: draw the plots in renderer processes started now, beside the validation and
+        the simulation (:mod:`orchestrator.render`; forks this process, so only for the
+        command-line process, ``python -m orchestrator``). Default: draw them in this
+        process. The PNGs are the same either way.
 
     Returns
     -------
@@ -119,9 +139,16 @@ def main(argv=None) -> int:
         Exit code.
     """
     args = _parser().parse_args(argv)
+    renderer = None
+    code = EXIT_SIM
     try:
+        if background_plots and args.command == "run" and not args.no_plots:
+            from .render import start
+            renderer = start()      # before numpy and fmpy: its imports overlap with ours
+        args.renderer = renderer
         with interrupt.handled():
-            return _main(args)
+            code = _main(args)
+            return code
     except KeyboardInterrupt as e:
         note = getattr(e, "orchestrator_note", None) or "nothing was written"
         print(f"interrupted ({interrupt.signal_name(e)}); {note}", file=sys.stderr)
@@ -132,9 +159,17 @@ def main(argv=None) -> int:
             raise
         print(f"interrupted ({interrupt.signal_name(k)}); nothing was written", file=sys.stderr)
         return interrupt.exit_code(k)
+    finally:
+        if renderer is not None:
+            if code == EXIT_OK:
+                renderer.close()
+            else:
+                renderer.abandon()
 
 
 def _main(args) -> int:
+    """:func:`main` after parsing: validate, then run or report (exit code); ``args.renderer``:
+    the renderer processes of ``run``, if any."""
     if args.command == "export-ssp":
         return _export_ssp(args)
     try:
@@ -142,6 +177,8 @@ def _main(args) -> int:
     except ScenarioError as e:
         print(e.report(), file=sys.stderr)
         return EXIT_INPUT
+    if args.command == "diagram":
+        return _diagram(args, scen, plans)
     if args.command == "validate":
         if not args.quiet:
             n = sum(len(scen.sweep.values) if scen.sweep else 1 for _ in plans)
@@ -175,7 +212,8 @@ def _main(args) -> int:
             scen, plans, jobs=args.jobs, quiet=args.quiet, timeseries=args.timeseries,
             decimate=args.decimate, plots=not args.no_plots,
             loop="python" if args.python_loop else None, dask=args.dask,
-            record_every=args.record_every, fail_fast=args.fail_fast, resume=args.resume)
+            record_every=args.record_every, fail_fast=args.fail_fast, resume=args.resume,
+            renderer=getattr(args, "renderer", None))
     except ScenarioError as e:
         print(e.report(), file=sys.stderr)
         return EXIT_INPUT
@@ -239,8 +277,25 @@ def _export_ssp(args) -> int:
     return EXIT_OK
 
 
+def _diagram(args, scen, plans) -> int:
+    from .diagram import DiagramToolError, write_diagram
+    try:
+        out = write_diagram(scen, plans, args.output, case=args.case)
+    except ScenarioError as e:
+        print(e.report(), file=sys.stderr)
+        return EXIT_INPUT
+    except DiagramToolError as e:
+        print(f"diagram: {e}", file=sys.stderr)
+        return EXIT_SIM
+    except OSError as e:
+        print(f"diagram: cannot write '{args.output}': {e.strerror or e}", file=sys.stderr)
+        return EXIT_INPUT
+    print(f"diagram: {out}")
+    return EXIT_OK
+
+
 def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None, plots=True,
-            loop=None, dask=None, record_every=1, fail_fast=False, resume=False):
+            loop=None, dask=None, record_every=1, fail_fast=False, resume=False, renderer=None):
     """Run a validated scenario and write its results.
 
     Every file goes to a staging folder next to the output folder, which replaces the output
@@ -269,6 +324,8 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
         Stop at the first failed run (raise it; nothing is written).
     resume : bool
         Sweeps: reuse the finished runs of a checkpoint of the same content.
+    renderer : orchestrator.render.Renderer, optional
+        Draw the plots there, while this process writes the other files (default: here).
 
     Returns
     -------
@@ -299,10 +356,15 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
     folder = OutputFolder(scen.output_dir, key=key, resume=resume)
     try:
         with folder:
-            out, failures, table, files = _execute_in(
-                folder, scen, plans, allp, jobs=jobs, quiet=quiet, timeseries=timeseries,
-                dec=dec, plots=plots, loop=loop, dask=dask, record_every=record_every,
-                fail_fast=fail_fast)
+            try:
+                out, failures, table, files = _execute_in(
+                    folder, scen, plans, allp, jobs=jobs, quiet=quiet, timeseries=timeseries,
+                    dec=dec, plots=plots, loop=loop, dask=dask, record_every=record_every,
+                    fail_fast=fail_fast, renderer=renderer)
+            except BaseException:
+                if renderer is not None:    # before the staging folder is removed
+                    renderer.abandon()
+                raise
     except (KeyboardInterrupt, SimulationError, OSError) as e:
         e.orchestrator_note = folder.unchanged()
         raise
@@ -313,11 +375,12 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
 
 
 def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plots, loop, dask,
-                record_every, fail_fast):
+                record_every, fail_fast, renderer=None):
     """The body of :func:`execute`: run what the checkpoint lacks, write into ``folder.dir``,
     commit; ``(out or None, failures, summary table, number of files)``."""
     from . import results as R
     from .errors import RunFailure
+    from .render import Inline
     from .sweep import run_many
 
     stage = folder.dir
@@ -328,6 +391,7 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
         print(f"{folder.shown}: resuming: {len(folder.done)} of {n} runs from the checkpoint, "
               f"{len(todo)} to run", file=sys.stderr)
     files = 0
+    plotter = renderer or Inline()
 
     def point_csv(k):
         return stage / "timeseries" / f"{allp[k].case}_{allp[k].sweep_value:g}.csv"
@@ -357,20 +421,17 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
     if sw is None:
         meta = R.case_metrics_json(scen, plans, entries)
         _record_designs(meta, scen, plans)
-        series, viol = [], []
-        for p, r in zip(plans, entries):
-            if isinstance(r, RunFailure):
-                continue
-            m, (t, v) = r
+        ran = [(p, r) for p, r in zip(plans, entries) if not isinstance(r, RunFailure)]
+        if plots:           # first: a renderer draws it while the CSVs are written
+            plotter.submit("time_histories_figure", stage / "time_histories.png",
+                           [(p.label, t, p.record_names, p.record_units, v)
+                            for p, (m, (t, v)) in ran], [str(r) for r in scen.plot_time],
+                           [R.violations(m) for p, (m, _) in ran])
+        for p, (m, (t, v)) in ran:
             R.atomic_write(stage / f"{p.case}.csv", R.csv_text(t, p.record_names, v))
             files += 1
-            series.append((p.label, t, p.record_names, p.record_units, v))
-            viol.append(R.violations(m))
         R.write_json(stage / "metrics.json", meta)
         files += 1
-        if plots and R.plot_time_histories(stage / "time_histories.png", series,
-                                           [str(r) for r in scen.plot_time], viol):
-            files += 1
         ok = [(p.label, meta["cases"][p.case].get("metrics", {})) for p in plans]
         table = R.summary_table(ok, list(plans[0].record_names))
         lim_text = R.violations_summary([c for c, r in zip(ok, entries)
@@ -380,16 +441,17 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
             files += sum(1 for k, e in enumerate(entries) if not isinstance(e, RunFailure))
         meta, per_case = R.sweep_metrics_json(scen, plans, entries)
         _record_designs(meta, scen, plans)
+        if plots:
+            plotter.submit("sweep_figure", stage / "sweep_indices.png", sw.name, sw.unit,
+                           per_case, [str(r) for r in scen.plot_sweep], scen.plot_metric)
         R.write_json(stage / "metrics.json", meta)
         files += 1
-        if plots and R.plot_sweep(stage / "sweep_indices.png", sw.name, sw.unit, per_case,
-                                  [str(r) for r in scen.plot_sweep], index=scen.plot_metric):
-            files += 1
         table = R.sweep_summary_table(per_case, list(plans[0].record_names),
                                       sw.name, scen.plot_metric)
         lim_text = R.sweep_violations_summary(per_case, sw.name, sw.unit)
     if lim_text:
         table += "\n\n" + lim_text
+    files += len(plotter.wait())
     folder.commit()
     return Path(scen.output_dir), failures, table, files
 

@@ -143,8 +143,6 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
     KeyboardInterrupt
         Ctrl-C: every worker is killed and reaped before it propagates.
     """
-    from tqdm import tqdm
-
     t_start = time.perf_counter()
     if loop is None:
         loop = default_loop()      # compiles in this process once, before any fork
@@ -159,8 +157,7 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
              for i, p in enumerate(plans)]
     out = [None] * len(plans)
     rss: dict = {}
-    bar = tqdm(total=len(plans) + resumed, initial=resumed, desc=desc, disable=not progress,
-               unit="run", leave=False)
+    bar = _bar(len(plans) + resumed, desc, progress, initial=resumed)
     backend = "dask" if dask is not None else ("serial" if jobs == 1 or len(plans) <= 1
                                                else f"pool({min(jobs, len(plans))})")
 
@@ -192,6 +189,24 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
         stats.update(wall=time.perf_counter() - t_start, workers=rss, loop=loop,
                      backend=backend)
     return out
+
+
+class _NoBar:
+    """What run_many uses of a tqdm bar, doing nothing (``--quiet``: tqdm is not imported)."""
+
+    def update(self, n=1):  # noqa: D102
+        pass
+
+    def close(self):  # noqa: D102
+        pass
+
+
+def _bar(total, desc, progress, initial=0):
+    """A tqdm progress bar on stderr, or :class:`_NoBar` (tqdm imported only when shown)."""
+    if not progress:
+        return _NoBar()
+    from tqdm import tqdm
+    return tqdm(total=total, initial=initial, desc=desc, unit="run", leave=False)
 
 
 # --------------------------------------------------------------------------- local pool
