@@ -1,0 +1,234 @@
+"""orchestrator.results: every metric against an analytic answer.
+
+Signals whose largest magnitude is negative (so a peak taken as ``max`` instead of ``max |.|``
+fails), sampled functions whose trapezoidal mean square is known in closed form, limit reports
+of piecewise signals whose intervals, durations and worst samples are counted by hand, and the
+summaries built from them. No FMU, no reference file.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator import results as R
+
+
+def _m(x, t=None, limits=()):
+    """Metrics of one variable ``a.x``."""
+    x = np.asarray(x, dtype=float)
+    return R.metrics(["a.x"], ["m"], x[:, None], time=t, limits=limits)["a.x"]
+
+
+# ----------------------------------------------------------------------------- peak, pulse index
+
+@pytest.mark.parametrize("x, peak", [
+    ([0.5, -2.0, 1.0], 2.0),              # largest magnitude negative: max would say 1.0
+    ([-3.0, -1.0, -0.25], 3.0),           # all negative: max would say -0.25
+    ([0.1, 0.4, -0.3], 0.4),              # largest magnitude positive
+    ([-7.5], 7.5),                        # one sample
+    ([0.0, 0.0], 0.0),
+])
+def test_peak_abs_and_gbt4970_pulse_are_max_of_magnitude(x, peak):
+    m = _m(x)
+    assert m["peak_abs"] == peak and m["gbt4970_pulse"] == peak
+    assert m["unit"] == "m"
+
+
+def test_peak_of_a_negative_half_sine():
+    # x = -A sin(pi t) on [0, 1] sampled at t = k/100: the peak |x| = A at t = 1/2 (a sample)
+    t = np.linspace(0.0, 1.0, 101)
+    m = _m(-2.5 * np.sin(np.pi * t), t)
+    assert m["peak_abs"] == pytest.approx(2.5, rel=1e-15)
+    assert m["gbt4970_pulse"] == m["peak_abs"]
+
+
+# ----------------------------------------------------------------------------- rms
+
+def test_rms_of_a_constant_negative_signal():
+    assert _m([-3.0] * 7)["rms"] == pytest.approx(3.0, rel=1e-15)
+    assert _m([-4.0])["rms"] == 4.0               # one sample: |x|
+
+
+@pytest.mark.parametrize("n", [5, 17, 1001])
+def test_rms_of_a_sampled_sine_period_is_amplitude_over_sqrt2(n):
+    # the trapezoidal rule integrates sin^2 over a whole period exactly for n >= 3 samples
+    t = np.linspace(0.0, 1.0, n)
+    assert _m(-1.7 * np.sin(2 * np.pi * t + 0.3))["rms"] == pytest.approx(1.7 / math.sqrt(2), rel=1e-12)
+
+
+@pytest.mark.parametrize("n", [2, 3, 11, 101])
+def test_rms_of_a_ramp_is_the_trapezoidal_mean_square(n):
+    # x = -t on [0, 1], step h: trapezoidal integral of t^2 = 1/3 + h^2/6 (error term h^2 f''/12)
+    t = np.linspace(0.0, 1.0, n)
+    h = 1.0 / (n - 1)
+    assert _m(-t)["rms"] == pytest.approx(math.sqrt(1 / 3 + h * h / 6), rel=1e-13)
+
+
+def test_rms_weights_the_end_samples_by_one_half():
+    # [a, b, c]: trapezoidal mean square (a^2/2 + b^2 + c^2/2) / 2; differs from the plain mean
+    m = _m([-2.0, 1.0, 0.0])
+    assert m["rms"] == pytest.approx(math.sqrt((4.0 / 2 + 1.0 + 0.0) / 2), rel=1e-15)
+    assert m["rms"] != pytest.approx(math.sqrt(5.0 / 3))
+
+
+def test_metrics_keep_columns_apart_and_empty_records_are_nan():
+    v = np.array([[1.0, -10.0], [-2.0, 0.0], [0.5, 5.0]])
+    m = R.metrics(["a.x", "b.y"], ["m", "N"], v)
+    assert m["a.x"]["peak_abs"] == 2.0 and m["b.y"]["peak_abs"] == 10.0
+    assert (m["a.x"]["unit"], m["b.y"]["unit"]) == ("m", "N")
+    assert m["b.y"]["rms"] == pytest.approx(math.sqrt((100 / 2 + 0 + 25 / 2) / 2))
+    e = R.metrics(["a.x"], ["m"], np.zeros((0, 1)))["a.x"]
+    assert math.isnan(e["peak_abs"]) and math.isnan(e["rms"]) and math.isnan(e["gbt4970_pulse"])
+
+
+# ----------------------------------------------------------------------------- limit reports
+
+T = np.arange(10) * 0.5          # 0, 0.5, ..., 4.5 s
+X = np.array([0.0, 2.0, 3.0, 0.0, -1.0, -5.0, -4.0, 0.0, 2.5, 0.0])
+
+
+def _rep(limit, x=X, t=T):
+    return R.limit_report(t, x, dict({"variable": "a.x", "meaning": "test"}, **limit))
+
+
+def test_limit_report_max():
+    r = _rep({"max": 1.0})
+    # samples 1, 2 (t = 0.5, 1.0) and 8 (t = 4.0) exceed 1: two intervals
+    assert r["violated"] and r["n_intervals"] == 2
+    assert r["intervals"] == [[0.5, 1.0], [4.0, 4.0]]
+    assert r["first"] == 0.5 and r["duration"] == 0.5
+    assert (r["worst"], r["worst_time"], r["excess"]) == (3.0, 1.0, 2.0)
+    assert r["bound"] == "> 1" and r["max"] == 1.0 and r["min"] is None
+
+
+def test_limit_report_min_finds_the_most_negative_sample():
+    r = _rep({"min": -2.0})
+    assert r["intervals"] == [[2.5, 3.0]] and r["duration"] == 0.5
+    assert (r["worst"], r["worst_time"], r["excess"]) == (-5.0, 2.5, 3.0)
+    assert r["bound"] == "< -2"
+
+
+def test_limit_report_abs_max_worst_is_the_largest_magnitude():
+    r = _rep({"abs_max": 2.2})
+    # |x| > 2.2 at samples 2 (3.0), 5 (-5), 6 (-4), 8 (2.5): worst is the negative -5
+    assert r["intervals"] == [[1.0, 1.0], [2.5, 3.0], [4.0, 4.0]]
+    assert r["n_intervals"] == 3 and r["first"] == 1.0 and r["duration"] == 0.5
+    assert (r["worst"], r["worst_time"]) == (-5.0, 2.5)
+    assert r["excess"] == pytest.approx(5.0 - 2.2)
+    assert r["bound"] == "|.| > 2.2"
+
+
+def test_limit_report_both_sides_and_no_violation():
+    r = _rep({"min": -4.5, "max": 2.8})
+    # above 2.8: sample 2 (3.0, excess 0.2); below -4.5: sample 5 (-5, excess 0.5) -> worst -5
+    assert r["intervals"] == [[1.0, 1.0], [2.5, 2.5]] and r["duration"] == 0.0
+    assert (r["worst"], r["excess"]) == (-5.0, pytest.approx(0.5))
+    assert r["bound"] == "> 2.8 or < -4.5"
+    ok = _rep({"abs_max": 5.0})           # |x| = 5 is not beyond 5
+    assert not ok["violated"] and ok["first"] is None and ok["worst"] is None
+    assert ok["n_intervals"] == 0 and ok["intervals"] == [] and ok["excess"] == 0.0
+
+
+def test_limit_report_violation_at_the_last_sample():
+    r = _rep({"max": 0.0}, x=np.array([0.0, 0.0, 1.0, 1.0]), t=np.array([0.0, 1.0, 2.0, 3.0]))
+    assert r["intervals"] == [[2.0, 3.0]] and r["duration"] == 1.0 and r["first"] == 2.0
+
+
+def test_limit_report_lists_at_most_max_intervals_but_counts_all():
+    n = R.MAX_INTERVALS + 5
+    x = np.tile([0.0, 1.0], n)            # n separate one-sample violations
+    t = np.arange(x.size, dtype=float)
+    r = _rep({"max": 0.5}, x=x, t=t)
+    assert r["n_intervals"] == n and len(r["intervals"]) == R.MAX_INTERVALS
+    assert r["intervals"][0] == [1.0, 1.0] and r["intervals"][-1] == [2.0 * R.MAX_INTERVALS - 1] * 2
+
+
+def test_metrics_attach_limit_reports_by_name_and_element():
+    v = np.column_stack([X, -X, X])
+    m = R.metrics(["c.u[1]", "c.u[2]", "c.uu"], ["N"] * 3, v, time=T,
+                  limits=[{"variable": "c.u", "abs_max": 4.5, "meaning": "actuator"},
+                          {"variable": "c.uu", "min": -4.5, "meaning": "other"}])
+    assert m["c.u[1]"]["limits"][0]["worst"] == -5.0 and m["c.u[2]"]["limits"][0]["worst"] == 5.0
+    assert [n for n, _ in R.violations(m)] == ["c.u[1]", "c.u[2]", "c.uu"]
+    assert len(R.limits_checked(m)) == 3
+    # the limit of c.u is not applied to c.uu (a name that merely starts with "c.u")
+    assert [r["meaning"] for r in m["c.uu"]["limits"]] == ["other"]
+    # without a time vector the intervals are in sample indices
+    mi = R.metrics(["c.u[1]"], ["N"], X[:, None], limits=[{"variable": "c.u", "max": 1.0,
+                                                           "meaning": ""}])
+    assert mi["c.u[1]"]["limits"][0]["intervals"] == [[1.0, 2.0], [8.0, 8.0]]
+
+
+def test_violations_keep_only_violated_limits():
+    m = R.metrics(["a.x"], ["m"], X[:, None], time=T,
+                  limits=[{"variable": "a.x", "max": 10.0, "meaning": "never"},
+                          {"variable": "a.x", "min": -1.0, "meaning": "sometimes"}])
+    assert [r["meaning"] for _, r in R.violations(m)] == ["sometimes"]
+    assert [r["meaning"] for _, r in R.limits_checked(m)] == ["never", "sometimes"]
+
+
+def test_bound_line_is_the_bound_the_worst_sample_crossed():
+    assert R._bound_line(_rep({"max": 1.0}), X) == 1.0
+    assert R._bound_line(_rep({"min": -2.0}), X) == -2.0
+    assert R._bound_line(_rep({"abs_max": 2.2}), X) == -2.2      # worst is negative
+    assert R._bound_line(_rep({"abs_max": 2.2}, x=-X), -X) == 2.2
+
+
+# ----------------------------------------------------------------------------- summaries
+
+def test_summary_table_prints_peak_and_rms_of_each_case():
+    a = R.metrics(["a.x"], ["m"], np.array([[-2.0], [1.0], [0.0]]))
+    b = R.metrics(["a.x"], ["m"], np.array([[0.5], [0.5], [0.5]]))
+    txt = R.summary_table([("A", a), ("B", b)], ["a.x", "a.missing"])
+    rows = {ln.split()[0]: ln.split()[1:] for ln in txt.splitlines()[2:]}
+    assert rows["a.x"] == ["2", "0.5", f"{math.sqrt(1.5):.5g}", "0.5"]
+    assert rows["a.missing"] == ["-"] * 4
+
+
+def _sweep_points(peaks):
+    return [R.metrics(["a.x"], ["m"], np.array([[0.0], [-p]])) for p in peaks]
+
+
+def test_sweep_summary_table_per_point_and_mean():
+    few = R.sweep_summary_table([("A", [1.0, 2.0], _sweep_points([3.0, 5.0]))], ["a.x"], "v")
+    assert few.splitlines()[-1].split()[-2:] == ["3", "5"] and "v=1" in few and "v=2" in few
+    many = R.sweep_summary_table([("A", list(range(9)), _sweep_points(range(1, 10)))], ["a.x"], "v")
+    assert "mean over the v sweep" in many and many.splitlines()[-1].split()[-1] == "5"
+
+
+def test_sweep_violations_summary_reports_the_largest_magnitude_and_spans():
+    lim = [{"variable": "a.x", "abs_max": 1.0, "meaning": "lim"}]
+    xs = [10.0, 20.0, 30.0, 40.0, 50.0]
+    sig = [[0.0, 2.0], [0.0, -6.0], [0.0, 0.5], [0.0, 3.0], [0.0, 1.5]]
+    mets = [R.metrics(["a.x"], ["m"], np.array(s)[:, None], limits=lim) for s in sig]
+    txt = R.sweep_violations_summary([("A", xs, mets)], "speed", "km/h")
+    assert "speed 10-20, 40-50 km/h" in txt and "(4 of 5 points; worst -6)" in txt
+    assert R.sweep_violations_summary([("A", xs, _sweep_points([1, 2, 3, 4, 5]))]) == ""
+
+
+def test_violations_summary_names_interval_worst_and_duration():
+    m = R.metrics(["a.x"], ["m"], X[:, None], time=T,
+                  limits=[{"variable": "a.x", "min": -2.0, "meaning": "lift-off"}])
+    ok = R.metrics(["a.x"], ["m"], np.zeros((3, 1)), limits=[{"variable": "a.x", "min": -2.0,
+                                                             "meaning": "lift-off"}])
+    txt = R.violations_summary([("A", m), ("B", ok)])
+    assert "A: lift-off: a.x < -2 at 2.5-3 s; worst -5 at 2.5 s, 500 ms in total" in txt
+    assert "B: no limit exceeded" in txt
+    assert R.violations_summary([("A", R.metrics(["a.x"], ["m"], X[:, None]))]) == ""
+
+
+def test_groups_are_runs_of_consecutive_indices():
+    assert R._groups([0, 1, 2, 5, 7, 8]) == [[0, 1, 2], [5], [7, 8]]
+    assert R._groups([]) == []
+
+
+def test_csv_text_round_trips_doubles():
+    t = np.array([0.0, 0.1, 0.30000000000000004])
+    v = np.array([[1 / 3, -2e-300], [np.pi, -0.0], [1e300, 5.0]])
+    txt = R.csv_text(t, ["a.x", "b.y"], v)
+    lines = txt.splitlines()
+    assert lines[0] == "time,a.x,b.y"
+    back = np.array([[float(c) for c in ln.split(",")] for ln in lines[1:]])
+    assert np.array_equal(back[:, 0], t) and np.array_equal(back[:, 1:], v)
