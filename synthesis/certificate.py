@@ -23,7 +23,12 @@ import numpy as np
 import scipy.linalg as sla
 
 __all__ = ["CertificateError", "Certificate", "VALIDITY", "validity", "hinf_norm", "peak_gain_sweep",
-           "is_hurwitz", "min_eig_margin", "sigma_max_at", "freq_response"]
+           "is_hurwitz", "min_eig_margin", "sigma_max_at", "freq_response", "closed_loop_figures",
+           "HURWITZ_MARGIN"]
+
+#: threshold of every ``closed_loop_hurwitz`` check: max real part of the poles < -HURWITZ_MARGIN
+#: (strict Hurwitz; docs/certificate.md)
+HURWITZ_MARGIN = 0.0
 
 
 class CertificateError(RuntimeError):
@@ -63,14 +68,14 @@ def _check_abcd(A, B, C, D):
     return A, B, C, D
 
 
-def is_hurwitz(A, margin: float = 0.0):
+def is_hurwitz(A, margin: float = HURWITZ_MARGIN):
     """Whether every eigenvalue of ``A`` has real part ``< -margin``.
 
     Parameters
     ----------
     A : array_like, (n, n)
     margin : float, optional
-        Required stability margin (default 0: strict Hurwitz).
+        Required stability margin (default :data:`HURWITZ_MARGIN` = 0: strict Hurwitz).
 
     Returns
     -------
@@ -273,6 +278,34 @@ def hinf_norm(A, B, C, D=None, tol: float = 1e-6, max_iter: int = 200):
         else:
             hi = mid
     return g_lb, w_lb
+
+
+def closed_loop_figures(A, B, C, D, omegas, tol: float = 1e-6) -> dict:
+    """The closed-loop figures every certificate judges: poles, Hamiltonian peak, swept peak.
+
+    Computed here, compared with the thresholds by each design's certificate (so a test can
+    hand the comparison any figures, e.g. a Hamiltonian peak below the sweep).
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        Closed-loop realization (``D`` may be None).
+    omegas : array_like
+        Frequency grid of the sweep (rad/s).
+    tol : float
+        Relative accuracy of :func:`hinf_norm`.
+
+    Returns
+    -------
+    dict
+        ``hurwitz`` (bool), ``max_real_part``, ``hinf``, ``omega_hinf`` (:func:`hinf_norm`;
+        ``inf`` when not Hurwitz), ``sweep``, ``omega_sweep`` (:func:`peak_gain_sweep`).
+    """
+    ok, mr = is_hurwitz(A)
+    pk_h, w_h = hinf_norm(A, B, C, D, tol=tol)
+    pk_s, w_s = peak_gain_sweep(A, B, C, D, omegas)
+    return {"hurwitz": ok, "max_real_part": mr, "hinf": pk_h, "omega_hinf": w_h,
+            "sweep": pk_s, "omega_sweep": w_s}
 
 
 # Scope of every certificate (docs/nonlinear.md, section 5): the checks verify the LINEAR plant

@@ -51,21 +51,26 @@ import numpy as np
 import scipy.linalg as sla
 
 from models.declarations import DeclarationError, load
-from synthesis.certificate import (Certificate, CertificateError, hinf_norm, is_hurwitz,
-                                   min_eig_margin, peak_gain_sweep)
+from synthesis.certificate import (HURWITZ_MARGIN, Certificate, CertificateError,
+                                   closed_loop_figures, min_eig_margin)
 from synthesis.gains import controller_parameters
 from synthesis.plant import half_car
 from synthesis.result import DesignResult
 
 __all__ = ["DESIGNS", "DesignError", "bump_defaults", "bump_inputs", "simulate_sweep",
            "sweep_metrics", "published_lmis", "solver_form_lmis", "min_gamma", "solve_hinf",
-           "design_hinf", "certify", "passive_peak_bounds", "motor_forces", "direct_search",
-           "SOLVERS", "MARGIN"]
+           "design_hinf", "certify", "lmi_checks", "closed_loop_checks", "bump_simulations",
+           "bump_checks", "energy_checks", "passive_peak_bounds", "motor_forces", "direct_search",
+           "SOLVERS", "MARGIN", "SOLVER_FORM_FRACTION", "PUBLISHED_REL_MARGIN", "K_RTOL",
+           "GAIN_TOL", "AGREE_ABOVE", "AGREE_BELOW", "HINF_TOL", "SWEEP_RAD", "Z2_MAX"]
 
 SPEEDS_KMH = np.arange(10.0, 60.0 + 1e-9, 2.0)   # seed 000 sec. 4.4
 T_SIM = 1.0                                       # seed 000 sec. 4.4: 1 s per speed
 DT = 1e-4
 EPS = 1e-7                                        # strictness margin M << -EPS I (scaled coords)
+# seed 000 eq. (19): z2max_i = 1 for the normalized travel and tyre-load outputs (the LMIs (24)
+# and the certificate's energy check sim_energy_w_max_constraints)
+Z2_MAX = 1.0
 # per-solver margin: SCS (first order) meets (23) only to ~1e-5, so its margin must exceed that
 MARGIN = {"CLARABEL": EPS, "SCS": 1e-4}
 # state scaling x = S x~: the semi-axes of the unit-energy ellipsoid x' Qb^-1 x <= 1 of the
@@ -318,7 +323,7 @@ def _build(plant, w_max, w_u, gamma2_max=None, eps=EPS, state_scale=None):
                      [s["B1"].T, -np.eye(nw), np.zeros((nw, nz))],
                      [Z1, np.zeros((nz, nw)), -g2 * np.eye(nz)]])
     cons = [Qb >> eps * np.eye(n), lmi23 << -eps * np.eye(n + nw + nz)]
-    zmax2 = np.ones(plant.C2.shape[0])          # seed 000 eq. (19): z2max^2 = [1 1 1 1]
+    zmax2 = Z2_MAX ** 2 * np.ones(plant.C2.shape[0])   # seed 000 eq. (19): z2max^2 = [1 1 1 1]
     for i in range(plant.C2.shape[0]):          # (24), one LMI per constraint output
         r = s["C2"][i:i + 1] @ Qb + s["D2"][i:i + 1] @ Nb
         cons.append(cp.bmat([[-zmax2[i] * Qb, np.sqrt(w_max) * r.T],
@@ -519,30 +524,218 @@ def solver_form_lmis(plant, Qb_s, Nb_s, gamma2, w_max, w_u, state_scale=None):
 
 
 # ----------------------------------------------------------------------------- certificate
+# Thresholds of the checks, each stated once (docs/certificate.md: what each check guarantees and
+# the test in tests/test_certificate_checks.py that makes it fail just past its threshold). The
+# limits of the simulated checks are the design's own: ``plant.limits`` and ``sol["eps"]``.
+
+#: lmi_solver_form_margin: lambda_max of every rebuilt convex-form LMI <= -SOLVER_FORM_FRACTION eps
+SOLVER_FORM_FRACTION = 0.5
+#: lmi_published_form_definite: lambda_max(M) / ||M|| < -PUBLISHED_REL_MARGIN for every printed LMI
+PUBLISHED_REL_MARGIN = 100 * np.finfo(float).eps
+#: K_equals_NQinv: |N Q^-1 - K| <= K_RTOL (max|K| + |K|), element by element
+K_RTOL = 1e-6
+#: hinf_*_le_gamma: peak <= gamma (1 + GAIN_TOL) (default of certify's ``gain_tol``: solver
+#: tolerance 1e-9 on gamma^2, strictness margin eps)
+GAIN_TOL = 1e-5
+#: hinf_methods_agree: sweep peak / Hamiltonian peak within [1 - AGREE_BELOW, 1 + AGREE_ABOVE]
+AGREE_ABOVE = 1e-6
+AGREE_BELOW = 1e-3
+#: relative accuracy of the Hamiltonian bisection (:func:`synthesis.certificate.hinf_norm`)
+HINF_TOL = 1e-7
+#: the dense sweep: 0 and 1e-2..1e4 rad/s, 20000 log points (independent of the Hamiltonian's
+#: peak frequency)
+SWEEP_RAD = np.concatenate([[0.0], np.logspace(-2, 4, 20000)])
+def _published_variables(plant, sol):
+    """Convex-form variables in original coordinates ``(Qb, Nb)`` (``sol["Qb"]``, ``sol["Nb"]``).
+
+    These are what the design's gain was computed from (:func:`_unscale`); a solution that does
+    not carry them is unscaled here the same way.
+    """
+    if "Qb" in sol and "Nb" in sol:
+        return np.asarray(sol["Qb"], dtype=float), np.asarray(sol["Nb"], dtype=float)
+    Qb, Nb, _ = _unscale(_scaled(plant, sol.get("state_scale")), sol["Qb_scaled"], sol["Nb_scaled"])
+    return Qb, Nb
+
+
+def lmi_checks(cert, plant, sol, gamma):
+    """Record the solver and LMI checks of a seed 000 solution.
+
+    ``solver_status``; ``lmi_solver_form_margin`` (the convex-form LMIs rebuilt in numpy in the
+    solver's scaled coordinates, margin :data:`SOLVER_FORM_FRACTION` eps);
+    ``lmi_published_form_definite`` ((23)-(25) as printed at ``Q = Qb/g^2, N = Nb/g^2`` in
+    original coordinates, :data:`PUBLISHED_REL_MARGIN`); ``K_equals_NQinv`` (eq. (26),
+    :data:`K_RTOL`).
+
+    Parameters
+    ----------
+    cert : Certificate
+    plant : LTIPlant
+    sol : dict
+        ``K``, ``Qb_scaled``, ``Nb_scaled``, ``solver``, ``w_max``, ``w_u`` and optionally
+        ``eps``, ``state_scale``, ``Qb``, ``Nb`` (original coordinates).
+    gamma : float
+        Claimed H-infinity bound.
+    """
+    K = sol["K"]
+    cert.add("solver_status", sol["solver"]["status"] == "optimal",
+             f"solver {sol['solver']['name']} status", status=sol["solver"]["status"])
+    Qb_s, Nb_s = sol["Qb_scaled"], sol["Nb_scaled"]
+    g2 = gamma ** 2
+    margins = {k: min_eig_margin(M) for k, M in
+               solver_form_lmis(plant, Qb_s, Nb_s, g2, sol["w_max"], sol["w_u"],
+                                sol.get("state_scale")).items()}
+    worst = max(margins.values())
+    eps = sol.get("eps", EPS)
+    bound = -SOLVER_FORM_FRACTION * eps
+    cert.add("lmi_solver_form_margin", worst <= bound,
+             f"lambda_max of every rebuilt convex-form LMI <= -eps/2 = {bound:g}",
+             lambda_max=margins, eps=eps)
+    Qb, Nb = _published_variables(plant, sol)
+    Qo, No = Qb / g2, Nb / g2
+    pub = published_lmis(plant, Qo, No, gamma, sol["w_max"], sol["w_u"])
+    rel = {k: min_eig_margin(M) / np.linalg.norm(M, 2) for k, M in pub.items()}
+    cert.add("lmi_published_form_definite", max(rel.values()) < -PUBLISHED_REL_MARGIN,
+             "lambda_max/||M|| < -100 machine eps for (23), (24)[1..4], (25)[1..2], Q>0 "
+             "at Q = Qb/g^2, N = Nb/g^2 (original coordinates)",
+             relative_lambda_max=rel)
+    Kq = No @ np.linalg.inv(Qo)
+    cert.add("K_equals_NQinv", np.allclose(Kq, K, rtol=K_RTOL, atol=K_RTOL * np.abs(K).max()),
+             "K = N Q^-1 (eq. 26) recomputed from the published-form variables",
+             max_abs_diff=float(np.abs(Kq - K).max()))
+
+
+def closed_loop_checks(cert, figs, gamma, gain_tol=GAIN_TOL) -> bool:
+    """Judge the closed-loop figures: Hurwitz, both peak gains <= gamma, the two methods agree.
+
+    Parameters
+    ----------
+    cert : Certificate
+    figs : dict
+        :func:`synthesis.certificate.closed_loop_figures` of ``(A + B2 K, B1, C1 + D1 K)``.
+    gamma : float
+    gain_tol : float
+
+    Returns
+    -------
+    bool
+        Whether the closed loop is Hurwitz.
+    """
+    ok = figs["max_real_part"] < -HURWITZ_MARGIN
+    cert.add("closed_loop_hurwitz", ok, "max real part of eig(A + B2 K) < 0",
+             max_real_part=figs["max_real_part"])
+    pk_h, pk_s = figs["hinf"], figs["sweep"]
+    cert.add("hinf_hamiltonian_le_gamma", pk_h <= gamma * (1 + gain_tol),
+             f"||T_z1w||_inf by Hamiltonian bisection <= gamma (1 + {gain_tol:g})",
+             peak=pk_h, omega=figs["omega_hinf"], gamma=gamma)
+    cert.add("hinf_sweep_le_gamma", pk_s <= gamma * (1 + gain_tol),
+             f"dense sweep 0 and 1e-2..1e4 rad/s (20000 log pts) <= gamma (1 + {gain_tol:g})",
+             peak=pk_s, omega=figs["omega_sweep"], gamma=gamma)
+    cert.add("hinf_methods_agree",
+             pk_s <= pk_h * (1 + AGREE_ABOVE) and pk_s >= pk_h * (1 - AGREE_BELOW),
+             f"sweep peak within [1 - {AGREE_BELOW:g}, 1 + {AGREE_ABOVE:g}] of the Hamiltonian peak",
+             ratio=pk_s / pk_h)
+    return ok
+
+
+def bump_simulations(plant, K, dq, w_max=None, w_u=None):
+    """The GB/T sweep with gain ``K`` and, if energies are given, the bump scaled to them.
+
+    Parameters
+    ----------
+    plant : LTIPlant
+    K : ndarray, (2, 8)
+    dq : ndarray
+        :func:`bump_inputs`.
+    w_max, w_u : float, optional
+        Certified disturbance energies of (24) and (25): the bump of each speed is scaled to each
+        of them (simulated together with the nominal bump, one loop over time for all three).
+
+    Returns
+    -------
+    (act, sim)
+        ``act``: :func:`simulate_sweep` of the nominal bump; ``sim``: ``{"w_max": ..., "w_u": ...}``
+        of the scaled bumps, or None when no energies are given.
+    """
+    if w_max is None:
+        return simulate_sweep(plant, K, dq), None
+    ns = dq.shape[0]
+    energy = np.sum(dq ** 2, axis=(1, 2)) * DT
+    sc = [np.sqrt(wm / energy)[:, None, None] for wm in (w_max, w_u)]
+    allr = simulate_sweep(plant, K, np.concatenate([dq, dq * sc[0], dq * sc[1]], axis=0))
+    act = {k: v[:ns] for k, v in allr.items()}
+    sim = {"w_max": {k: v[ns:2 * ns] for k, v in allr.items()},
+           "w_u": {k: v[2 * ns:] for k, v in allr.items()}}
+    return act, sim
+
+
+def bump_checks(cert, plant, met):
+    """Record ``sim_bump_travel`` (<= min(z1_max, z2_max)) and ``sim_bump_force`` (<= F_max).
+
+    Parameters
+    ----------
+    cert : Certificate
+    plant : LTIPlant
+        Its ``limits`` are the thresholds.
+    met : dict
+        :func:`sweep_metrics` of the GB/T sweep.
+    """
+    zmax = min(plant.limits["z1_max"], plant.limits["z2_max"])
+    cert.add("sim_bump_travel", met["max_travel"] <= zmax,
+             f"GB/T sweep: max |suspension travel| <= {zmax} m", max_travel=met["max_travel"])
+    cert.add("sim_bump_force", met["max_u"] <= plant.limits["F_max"],
+             f"GB/T sweep: max |u| <= F_max = {plant.limits['F_max']} N", max_u=met["max_u"])
+
+
+def energy_checks(cert, plant, sim, w_max, w_u):
+    """Record the guarantees of (24) and (25) on the bump scaled to the certified energies.
+
+    Parameters
+    ----------
+    cert : Certificate
+    plant : LTIPlant
+    sim : dict
+        Second output of :func:`bump_simulations`.
+    w_max, w_u : float
+    """
+    z2 = max(sim["w_max"]["travel_front"].max() / plant.limits["z1_max"],
+             sim["w_max"]["travel_rear"].max() / plant.limits["z2_max"],
+             sim["w_max"]["tyre_load_front"].max(), sim["w_max"]["tyre_load_rear"].max())
+    cert.add("sim_energy_w_max_constraints", z2 <= Z2_MAX,
+             "bump scaled to energy w_max: max |z2_i| <= 1 (guarantee of (24))",
+             max_z2=z2, w_max=w_max)
+    uu = max(sim["w_u"]["u_front"].max(), sim["w_u"]["u_rear"].max())
+    cert.add("sim_energy_w_u_force", uu <= plant.limits["F_max"],
+             "bump scaled to energy w_u: max |u| <= F_max (guarantee of (25))",
+             max_u=uu, w_u=w_u)
+
 
 def certify(name, plant, sol, gamma, claimed_guarantees=True, dq=None, passive=None,
-            gain_tol=1e-5):
+            gain_tol=GAIN_TOL):
     """Independent certificate of a seed 000 design; raises :class:`CertificateError`.
 
-    Checks: solver status; every LMI rebuilt in numpy (published form (23)-(25) in original
-    coordinates: negative definite; convex form in solver coordinates: margin >= EPS/2);
-    closed loop Hurwitz; closed-loop peak gain w -> z1 by Hamiltonian bisection and by a dense
-    sweep <= gamma (1 + gain_tol); bump simulations: the bump scaled to the certified energies
-    keeps every constraint output within its limit, and the GB/T sweep keeps travel <= z_max
-    and |u| <= F_max.
+    Checks (docs/certificate.md): solver status; every LMI rebuilt in numpy (published form
+    (23)-(25) in original coordinates: negative definite; convex form in solver coordinates:
+    margin >= EPS/2); K = N Q^-1; closed loop Hurwitz; closed-loop peak gain w -> z1 by
+    Hamiltonian bisection and by a dense sweep <= gamma (1 + gain_tol), the two agreeing; bump
+    simulations: the bump scaled to the certified energies keeps every constraint output within
+    its limit, and the GB/T sweep keeps travel <= z_max and |u| <= F_max.
 
     Parameters
     ----------
     name : str
     plant : LTIPlant
     sol : dict
-        ``K``, ``Qb_scaled``, ``Nb_scaled``, ``solver``, ``w_max``, ``w_u``.
+        ``K``, ``Qb_scaled``, ``Nb_scaled``, ``solver``, ``w_max``, ``w_u`` (and optionally
+        ``eps``, ``state_scale``, ``Qb``, ``Nb``: see :func:`lmi_checks`).
     gamma : float
         Claimed H-infinity bound.
+    claimed_guarantees : bool
+        Also simulate the bump scaled to the energies ``w_max``, ``w_u`` (the guarantees of
+        (24)/(25)).
     dq, passive : optional
         Precomputed bump inputs and passive sweep (for speed).
     gain_tol : float
-        Relative tolerance of the peak-gain checks (solver tolerance 1e-9 on gamma^2, EPS margin).
+        Relative tolerance of the peak-gain checks (:data:`GAIN_TOL`).
 
     Returns
     -------
@@ -551,48 +744,10 @@ def certify(name, plant, sol, gamma, claimed_guarantees=True, dq=None, passive=N
     """
     cert = Certificate(name)
     K = sol["K"]
-    cert.add("solver_status", sol["solver"]["status"] == "optimal",
-             f"solver {sol['solver']['name']} status", status=sol["solver"]["status"])
-    s = _scaled(plant, sol.get("state_scale"))
-    Qb_s, Nb_s = sol["Qb_scaled"], sol["Nb_scaled"]
-    g2 = gamma ** 2
-    margins = {k: min_eig_margin(M) for k, M in
-               solver_form_lmis(plant, Qb_s, Nb_s, g2, sol["w_max"], sol["w_u"],
-                                sol.get("state_scale")).items()}
-    worst = max(margins.values())
-    eps = sol.get("eps", EPS)
-    cert.add("lmi_solver_form_margin", worst <= -0.5 * eps,
-             f"lambda_max of every rebuilt convex-form LMI <= -eps/2 = {-0.5 * eps:g}",
-             lambda_max=margins, eps=eps)
-    Qo = s["S"] @ Qb_s @ s["S"].T / g2
-    No = s["F"] * Nb_s @ s["S"].T / g2
-    pub = published_lmis(plant, Qo, No, gamma, sol["w_max"], sol["w_u"])
-    rel = {k: min_eig_margin(M) / np.linalg.norm(M, 2) for k, M in pub.items()}
-    cert.add("lmi_published_form_definite", max(rel.values()) < -100 * np.finfo(float).eps,
-             "lambda_max/||M|| < -100 machine eps for (23), (24)[1..4], (25)[1..2], Q>0 "
-             "at Q = Qb/g^2, N = Nb/g^2 (original coordinates)",
-             relative_lambda_max=rel)
-    Kq = No @ np.linalg.inv(Qo)
-    cert.add("K_equals_NQinv", np.allclose(Kq, K, rtol=1e-6, atol=1e-6 * np.abs(K).max()),
-             "K = N Q^-1 (eq. 26) recomputed from the published-form variables",
-             max_abs_diff=float(np.abs(Kq - K).max()))
+    lmi_checks(cert, plant, sol, gamma)
     Acl = plant.A + plant.B2 @ K
-    ok, mr = is_hurwitz(Acl)
-    cert.add("closed_loop_hurwitz", ok, "max real part of eig(A + B2 K) < 0", max_real_part=mr)
-    Ccl = plant.C1 + plant.D1 @ K
-    pk_h, w_h = hinf_norm(Acl, plant.B1, Ccl, None, tol=1e-7)
-    wgrid = np.concatenate([[0.0], np.logspace(-2, 4, 20000)])   # independent of w_h
-    pk_s, w_s = peak_gain_sweep(Acl, plant.B1, Ccl, None, wgrid)
-    cert.add("hinf_hamiltonian_le_gamma", pk_h <= gamma * (1 + gain_tol),
-             f"||T_z1w||_inf by Hamiltonian bisection <= gamma (1 + {gain_tol:g})",
-             peak=pk_h, omega=w_h, gamma=gamma)
-    cert.add("hinf_sweep_le_gamma", pk_s <= gamma * (1 + gain_tol),
-             f"dense sweep 0 and 1e-2..1e4 rad/s (20000 log pts) <= gamma (1 + {gain_tol:g})",
-             peak=pk_s, omega=w_s, gamma=gamma)
-    cert.add("hinf_methods_agree", pk_s <= pk_h * (1 + 1e-6) and pk_s >= pk_h * (1 - 1e-3),
-             "sweep peak within [1 - 1e-3, 1 + 1e-6] of the Hamiltonian peak",
-             ratio=pk_s / pk_h)
-    cert.add("band", True, "no design band for seed 000 (full-frequency H-infinity)", band=None)
+    figs = closed_loop_figures(Acl, plant.B1, plant.C1 + plant.D1 @ K, None, SWEEP_RAD, HINF_TOL)
+    ok = closed_loop_checks(cert, figs, gamma, gain_tol)
     if not ok:   # simulating an unstable loop proves nothing more; the design already failed
         for nm in ("sim_bump_travel", "sim_bump_force"):
             cert.add(nm, False, "not run: closed loop not Hurwitz")
@@ -601,37 +756,18 @@ def certify(name, plant, sol, gamma, claimed_guarantees=True, dq=None, passive=N
         dq = bump_inputs()
     if passive is None:
         passive = _passive_cached(plant, dq)
-    ns = dq.shape[0]
     if claimed_guarantees:
-        # the guarantees of (24)/(25): the bump of each speed, scaled to the certified energy;
-        # simulated together with the nominal bump (one loop over time for all three)
-        energy = np.sum(dq ** 2, axis=(1, 2)) * DT
-        sc = [np.sqrt(wm / energy)[:, None, None] for wm in (sol["w_max"], sol["w_u"])]
-        allr = simulate_sweep(plant, K, np.concatenate([dq, dq * sc[0], dq * sc[1]], axis=0))
-        act = {k: v[:ns] for k, v in allr.items()}
-        sim = {"w_max": {k: v[ns:2 * ns] for k, v in allr.items()},
-               "w_u": {k: v[2 * ns:] for k, v in allr.items()}}
+        act, sim = bump_simulations(plant, K, dq, sol["w_max"], sol["w_u"])
     else:
-        act = simulate_sweep(plant, K, dq)
+        act, sim = bump_simulations(plant, K, dq)
     met = sweep_metrics(act, passive)
-    zmax = min(plant.limits["z1_max"], plant.limits["z2_max"])
-    cert.add("sim_bump_travel", met["max_travel"] <= zmax,
-             f"GB/T sweep: max |suspension travel| <= {zmax} m", max_travel=met["max_travel"])
-    cert.add("sim_bump_force", met["max_u"] <= plant.limits["F_max"],
-             f"GB/T sweep: max |u| <= F_max = {plant.limits['F_max']} N", max_u=met["max_u"])
+    bump_checks(cert, plant, met)
     if claimed_guarantees:
-        z2 = max(sim["w_max"]["travel_front"].max() / plant.limits["z1_max"],
-                 sim["w_max"]["travel_rear"].max() / plant.limits["z2_max"],
-                 sim["w_max"]["tyre_load_front"].max(), sim["w_max"]["tyre_load_rear"].max())
-        cert.add("sim_energy_w_max_constraints", z2 <= 1.0,
-                 "bump scaled to energy w_max: max |z2_i| <= 1 (guarantee of (24))",
-                 max_z2=z2, w_max=sol["w_max"])
-        uu = max(sim["w_u"]["u_front"].max(), sim["w_u"]["u_rear"].max())
-        cert.add("sim_energy_w_u_force", uu <= plant.limits["F_max"],
-                 "bump scaled to energy w_u: max |u| <= F_max (guarantee of (25))",
-                 max_u=uu, w_u=sol["w_u"])
-    # not a gate: the passive car already exceeds the tyre-load limit on this bump
+        energy_checks(cert, plant, sim, sol["w_max"], sol["w_u"])
+    # not gates: seed 000 has no design band (full-frequency H-infinity), and the passive car
+    # already exceeds the tyre-load limit on this bump
     cert.observations = {
+        "band": None,
         "max_tyre_load_active": met["max_tyre_load"],
         "max_tyre_load_passive": met["max_tyre_load_passive"]}
     cert.raise_if_failed()
@@ -652,8 +788,9 @@ def solve_hinf(solver="CLARABEL", kappa=2.0, w_max=1e-3, w_u=0.042, body_weight=
     Returns
     -------
     dict
-        ``K``, ``gamma``, ``gamma_min``, ``Qb_scaled``, ``Nb_scaled``, ``solver``, ``w_max``,
-        ``w_u``, ``eps``, ``t`` (peak bounds), ``t_passive``.
+        ``K``, ``gamma``, ``gamma_min``, ``Qb``, ``Nb`` (original coordinates, convex form),
+        ``Qb_scaled``, ``Nb_scaled``, ``solver``, ``w_max``, ``w_u``, ``eps``, ``t`` (peak
+        bounds), ``t_passive``.
     """
     plant = plant or half_car()
     eps = MARGIN.get(str(solver).upper(), EPS)
@@ -669,8 +806,8 @@ def solve_hinf(solver="CLARABEL", kappa=2.0, w_max=1e-3, w_u=0.042, body_weight=
     prob = cp.Problem(cp.Minimize(body_weight * t[0] / tp[0] + t[1] / tp[1]), cons)
     info = _solve(prob, solver, lambda sv: _phase1_margin(plant, w_max, w_u,
                                                           (kappa * g_min) ** 2, None, sv))
-    _, _, K = _unscale(s, Qb.value, Nb.value)
-    return {"K": K, "gamma": float(np.sqrt(g2.value)), "gamma_min": g_min,
+    Qo, No, K = _unscale(s, Qb.value, Nb.value)
+    return {"K": K, "gamma": float(np.sqrt(g2.value)), "gamma_min": g_min, "Qb": Qo, "Nb": No,
             "Qb_scaled": Qb.value, "Nb_scaled": Nb.value, "solver": info, "w_max": w_max,
             "w_u": w_u, "eps": eps, "t": [float(v) for v in t.value], "t_passive": tp.tolist()}
 

@@ -35,7 +35,9 @@ from synthesis.result import DesignResult
 SynthesisError = so.SolverFailure
 
 __all__ = ["DESIGNS", "SynthesisError", "PAPER", "K_F_PUBLISHED", "K_E_PUBLISHED", "certify", "band_peak",
-           "design_full_sf", "design_full_sof", "design_cor1_sf", "design_ff_sof", "design_ff_sf"]
+           "lmi_check", "closed_loop_figures", "closed_loop_checks", "bump_figures", "bump_check",
+           "LMI_FRACTION", "COV_TOL", "CONSISTENCY_RTOL", "GAIN_RTOL", "BUMP_LIMIT", "BUMP_HEIGHT",
+           "BAND_NPTS", "design_full_sf", "design_full_sof", "design_cor1_sf", "design_ff_sof", "design_ff_sf"]
 
 #: Seed 001 sec. 3 design parameters
 PAPER = {"band_hz": (4.0, 8.0), "r": 0.3, "eta": 150.0, "a1": 1e-5, "b1": 1.8, "c1": 3.233,
@@ -45,11 +47,26 @@ K_F_PUBLISHED = np.array([[6.6637, -1.5567, -0.3490]])
 K_E_PUBLISHED = np.array([[10.1687, -0.3729, -0.4594]])
 
 FULL_BAND_RAD = np.logspace(-2, 4, 20000)          # dense sweep, rad/s
+BAND_NPTS = 2001                                   # design-band sweep points (band_peak)
+BUMP_HEIGHT = 0.05                                 # seed 001 eq. (35): h = 0.05 m
+
+# Thresholds of the certificate checks, each stated once (docs/certificate.md: what each check
+# guarantees and the test in tests/test_certificate_checks.py that makes it fail).
+#: lmi_rebuild_definite: margin of every rebuilt LMI >= LMI_FRACTION x the imposed margin so.EPS
+LMI_FRACTION = 0.5
+#: change_of_variables: max |Kbar - K C Xbar| <= COV_TOL
+COV_TOL = 1e-6
+#: hinf_consistency: dense-sweep peak <= Hamiltonian peak (1 + CONSISTENCY_RTOL)
+CONSISTENCY_RTOL = 1e-5
+#: gain_full_band, gain_design_band: peak <= gamma (1 + GAIN_RTOL)
+GAIN_RTOL = 1e-6
+#: bump_constraints: |travel|/z_max <= BUMP_LIMIT, tyre load ratio < BUMP_LIMIT, |u| <= BUMP_LIMIT u_max
+BUMP_LIMIT = 1.0
 LIMIT_MARGIN = 0.9                                 # ff search keeps bump peaks <= 0.9 * limit
 HINF_CAP = 1.25                                    # ff search: full-band peak <= 1.25 x Theorem 3
 
 
-def band_peak(plant, Kx, band_hz=(4.0, 8.0), npts: int = 2001) -> float:
+def band_peak(plant, Kx, band_hz=(4.0, 8.0), npts: int = BAND_NPTS) -> float:
     """Peak gain ``dz_r -> body acceleration`` of the closed loop over a band (dense sweep).
 
     Parameters
@@ -76,9 +93,128 @@ def _scaled_cl(sp, plant, Kx):
             (plant.C2 + plant.D2 @ Kx) @ sp.S)
 
 
+def lmi_check(c, lmis: dict):
+    """Record ``lmi_rebuild_definite``: every numpy rebuild definite with margin.
+
+    Parameters
+    ----------
+    c : Certificate
+    lmis : dict
+        ``{label: (matrix, sense)}``, sense ``"<0"`` or ``">0"``; an empty dict fails (no LMI
+        was checked).
+    """
+    worst = {}
+    for label, (M, sense) in lmis.items():
+        Mh = 0.5 * (M + M.conj().T)
+        ev = np.linalg.eigvalsh(Mh)
+        worst[label] = float(ev[-1]) if sense == "<0" else float(-ev[0])
+    tol = -LMI_FRACTION * so.EPS
+    c.add("lmi_rebuild_definite", bool(worst) and all(v <= tol for v in worst.values()),
+          f"numpy rebuilds definite with margin: max over LMIs of lambda_max(M) (M<0) or "
+          f"-lambda_min(M) (M>0) <= {tol:g} (half the imposed margin {so.EPS:g})",
+          worst_by_lmi=worst)
+
+
+def closed_loop_figures(plant, Kx, band_hz=(4.0, 8.0)) -> dict:
+    """Poles, Hamiltonian and swept full-band peaks, and the design-band peak of the closed loop.
+
+    Parameters
+    ----------
+    plant : LTIPlant
+    Kx : ndarray
+        Normalized gain on the state.
+    band_hz : (float, float)
+
+    Returns
+    -------
+    dict
+        :func:`synthesis.certificate.closed_loop_figures` (sweep on :data:`FULL_BAND_RAD`)
+        plus ``poles`` and ``band_peak`` (:func:`band_peak`, :data:`BAND_NPTS` points).
+    """
+    A, C1 = plant.A + plant.B @ Kx, plant.C1 + plant.D1 @ Kx
+    figs = cert.closed_loop_figures(A, plant.B1, C1, np.zeros((1, 1)), FULL_BAND_RAD)
+    figs["poles"] = np.linalg.eigvals(A)
+    figs["band_peak"] = band_peak(plant, Kx, band_hz, BAND_NPTS)
+    return figs
+
+
+def closed_loop_checks(c, figs: dict, gamma: float, kind: str, band_hz=(4.0, 8.0)):
+    """Judge the closed-loop figures: Hurwitz, the two algorithms agree, the gain bound(s).
+
+    Parameters
+    ----------
+    c : Certificate
+    figs : dict
+        :func:`closed_loop_figures`.
+    gamma : float
+    kind : {"full", "band"}
+        ``"full"`` also gates the full-frequency H-inf norm on ``gamma``.
+    band_hz : (float, float)
+    """
+    ev = figs["poles"]
+    c.add("closed_loop_hurwitz", figs["max_real_part"] < -cert.HURWITZ_MARGIN,
+          "max real part of closed-loop poles < 0", max_real_part=figs["max_real_part"],
+          poles_real=ev.real, poles_imag=ev.imag)
+    hinf, sweep, bpk = figs["hinf"], figs["sweep"], figs["band_peak"]
+    c.add("hinf_consistency", sweep <= hinf * (1 + CONSISTENCY_RTOL),
+          "dense sweep peak <= Hamiltonian-bisection peak (two algorithms agree)",
+          hinf=hinf, omega_hinf=figs["omega_hinf"], sweep=sweep, omega_sweep=figs["omega_sweep"])
+    if kind == "full":
+        c.add("gain_full_band", hinf <= gamma * (1 + GAIN_RTOL), "H-inf norm (Hamiltonian) <= gamma",
+              hinf=hinf, gamma=gamma)
+    c.add("gain_design_band", bpk <= gamma * (1 + GAIN_RTOL),
+          f"peak over {band_hz[0]:g}-{band_hz[1]:g} Hz (sweep, {BAND_NPTS} points) <= gamma",
+          band_peak=bpk, gamma=gamma)
+
+
+def bump_figures(plant, Kx, h: float = BUMP_HEIGHT) -> dict:
+    """Peaks of the eq. (35) bump responses: the 5 s train and the single bump (exact FOH).
+
+    Parameters
+    ----------
+    plant : LTIPlant
+    Kx : ndarray
+    h : float
+        Bump height (m).
+
+    Returns
+    -------
+    dict
+        ``{"train_5s": {...}, "single_bump": {...}}`` with ``travel_ratio``,
+        ``tyre_load_ratio``, ``u_peak_N``, ``body_acc_peak``.
+    """
+    sims = {}
+    for label, t_end in (("train_5s", 5.0), ("single_bump", 5.0 / 25.0)):
+        b = ck.bump_response(plant, Kx, t_end=t_end, h=h)
+        sims[label] = {k: b[k] for k in ("travel_ratio", "tyre_load_ratio", "u_peak_N",
+                                         "body_acc_peak")}
+    return sims
+
+
+def bump_check(c, sims: dict, u_max: float):
+    """Record ``bump_constraints``: travel ratio <= 1, tyre load ratio < 1, |u| <= u_max.
+
+    Parameters
+    ----------
+    c : Certificate
+    sims : dict
+        :func:`bump_figures`.
+    u_max : float
+        Actuator limit (N), ``plant.u_scale``.
+    """
+    okb = all(s["travel_ratio"] <= BUMP_LIMIT and s["tyre_load_ratio"] < BUMP_LIMIT
+              and s["u_peak_N"] <= BUMP_LIMIT * u_max for s in sims.values())
+    c.add("bump_constraints", okb,
+          "eq. (35) bump (h=0.05 m, L=5 m, V=25 m/s; 5 s train and single bump), exact FOH at "
+          "1e-4 s: |travel|/z_max <= 1, tyre load ratio < 1, |u| <= u_max", **sims)
+
+
 def certify(name: str, plant, K_norm, sof: bool, gamma: float, kind: str, lmis: dict,
-            band_hz=(4.0, 8.0), status: str = "optimal", identities: dict | None = None) -> dict:
+            band_hz=(4.0, 8.0), status: str = "optimal", identities: dict | None = None,
+            bump_height: float | None = None) -> dict:
     """Independent certificate of a seed 001 design; raises ``CertificateError`` on failure.
+
+    Checks and their thresholds: docs/certificate.md.
 
     Parameters
     ----------
@@ -98,6 +234,8 @@ def certify(name: str, plant, K_norm, sof: bool, gamma: float, kind: str, lmis: 
         Solver status of the synthesis/analysis problem.
     identities : dict, optional
         ``{label: residual}`` of algebraic identities of the change of variables (must be tiny).
+    bump_height : float, optional
+        Height of the eq. (35) bump (m; default :data:`BUMP_HEIGHT`).
 
     Returns
     -------
@@ -106,48 +244,14 @@ def certify(name: str, plant, K_norm, sof: bool, gamma: float, kind: str, lmis: 
     """
     c = cert.Certificate(name)
     c.add("solver_status", status == "optimal", f"solver status '{status}'", status=status)
-    worst = {}
-    for label, (M, sense) in lmis.items():
-        Mh = 0.5 * (M + M.conj().T)
-        ev = np.linalg.eigvalsh(Mh)
-        worst[label] = float(ev[-1]) if sense == "<0" else float(-ev[0])
-    tol = -so.EPS / 2
-    c.add("lmi_rebuild_definite", all(v <= tol for v in worst.values()),
-          f"numpy rebuilds definite with margin: max over LMIs of lambda_max(M) (M<0) or "
-          f"-lambda_min(M) (M>0) <= {tol:g} (half the imposed margin {so.EPS:g})",
-          worst_by_lmi=worst)
+    lmi_check(c, lmis)
     if identities:
-        c.add("change_of_variables", all(v <= 1e-6 for v in identities.values()),
-              "max |Kbar - K C Xbar| (eq. (22)) <= 1e-6", **identities)
-    cl = ck.closed_loop(plant, K_norm, sof)
-    ok, mr = cert.is_hurwitz(cl["A"])
-    ev = np.linalg.eigvals(cl["A"])
-    c.add("closed_loop_hurwitz", ok, "max real part of closed-loop poles < 0", max_real_part=mr,
-          poles_real=ev.real, poles_imag=ev.imag)
-    D = np.zeros((1, 1))
-    hinf, w_hinf = cert.hinf_norm(cl["A"], plant.B1, cl["C1"], D)
-    sweep, w_sweep = cert.peak_gain_sweep(cl["A"], plant.B1, cl["C1"], D, FULL_BAND_RAD)
-    bpk = band_peak(plant, cl["Kx"], band_hz)
-    c.add("hinf_consistency", sweep <= hinf * (1 + 1e-5),
-          "dense sweep peak <= Hamiltonian-bisection peak (two algorithms agree)",
-          hinf=hinf, omega_hinf=w_hinf, sweep=sweep, omega_sweep=w_sweep)
-    if kind == "full":
-        c.add("gain_full_band", hinf <= gamma * (1 + 1e-6), "H-inf norm (Hamiltonian) <= gamma",
-              hinf=hinf, gamma=gamma)
-    c.add("gain_design_band", bpk <= gamma * (1 + 1e-6),
-          f"peak over {band_hz[0]:g}-{band_hz[1]:g} Hz (sweep, 2001 points) <= gamma",
-          band_peak=bpk, gamma=gamma)
-    sims = {}
-    for label, t_end in (("train_5s", 5.0), ("single_bump", 5.0 / 25.0)):
-        b = ck.bump_response(plant, cl["Kx"], t_end=t_end)
-        sims[label] = {k: b[k] for k in ("travel_ratio", "tyre_load_ratio", "u_peak_N",
-                                         "body_acc_peak")}
-    u_max = plant.u_scale
-    okb = all(s["travel_ratio"] <= 1 and s["tyre_load_ratio"] < 1 and s["u_peak_N"] <= u_max
-              for s in sims.values())
-    c.add("bump_constraints", okb,
-          "eq. (35) bump (h=0.05 m, L=5 m, V=25 m/s; 5 s train and single bump), exact FOH at "
-          "1e-4 s: |travel|/z_max <= 1, tyre load ratio < 1, |u| <= u_max", **sims)
+        c.add("change_of_variables", all(v <= COV_TOL for v in identities.values()),
+              f"max |Kbar - K C Xbar| (eq. (22)) <= {COV_TOL:g}", **identities)
+    Kx = ck.closed_loop(plant, K_norm, sof)["Kx"]
+    closed_loop_checks(c, closed_loop_figures(plant, Kx, band_hz), gamma, kind, band_hz)
+    h = BUMP_HEIGHT if bump_height is None else bump_height
+    bump_check(c, bump_figures(plant, Kx, h), plant.u_scale)
     c.raise_if_failed()
     return c.as_dict()
 

@@ -188,7 +188,7 @@ def foh_response(A, B, C, dt: float, w: np.ndarray) -> np.ndarray:
 
 
 def bump_response(plant, Kx: np.ndarray, t_end: float = 5.0, t_stop: float | None = None,
-                  dt: float = 1e-4) -> dict:
+                  dt: float = 1e-4, h: float = 0.05) -> dict:
     """Closed-loop response to the bump of eq. (35), exact first-order-hold discretization.
 
     Simulated with :func:`foh_response` (the ``dlsim`` recurrence evaluated as a convolution).
@@ -203,6 +203,8 @@ def bump_response(plant, Kx: np.ndarray, t_end: float = 5.0, t_stop: float | Non
     t_stop : float, optional
         Simulation end (default ``t_end + 1``).
     dt : float
+    h : float
+        Bump height (m; eq. (35): 0.05).
 
     Returns
     -------
@@ -212,7 +214,7 @@ def bump_response(plant, Kx: np.ndarray, t_end: float = 5.0, t_stop: float | Non
     """
     t_stop = t_end + 1.0 if t_stop is None else t_stop
     t = np.arange(0.0, t_stop + dt / 2, dt)
-    _, w = bump_road(t, t_end=t_end)
+    _, w = bump_road(t, h=h, t_end=t_end)
     Acl = plant.A + plant.B @ Kx
     Cout = np.vstack([plant.C2[:2], Kx, plant.C1 + plant.D1 @ Kx])
     yout = foh_response(Acl, plant.B1, Cout, dt, w)
