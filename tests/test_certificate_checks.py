@@ -21,7 +21,9 @@ the fault planted is a wrong figure of that computation (a Hamiltonian peak belo
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import re
 from pathlib import Path
 
@@ -64,10 +66,6 @@ def _bisect(f, lo, hi, target, n=200):
     return 0.5 * (lo + hi)
 
 
-def _failed(exc_info) -> set:
-    return {n for n, _ in exc_info.value.failed}
-
-
 def _cli_fails(monkeypatch, tmp_path, design, patches, names):
     """Run ``python -m synthesis DESIGN`` in-process with ``patches``; assert exit 1, nothing written.
 
@@ -76,8 +74,6 @@ def _cli_fails(monkeypatch, tmp_path, design, patches, names):
     for obj, attr, value in patches:
         monkeypatch.setattr(obj, attr, value)
     gains, fmus = tmp_path / "gains", tmp_path / "fmus"
-    import contextlib
-    import io
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
         rc = cli.main([design, "--gains-dir", str(gains), "--fmu-dir", str(fmus)])

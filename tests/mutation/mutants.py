@@ -106,6 +106,7 @@ MUTANTS = [
 FW, PWL, LA = ("models/framework/fmi2_framework.c", "models/framework/pwl.c",
                "models/framework/linalg.c")
 _FW_TESTS = ["tests/test_fmi_framework.py"]
+_CTRL_TESTS = ["tests/test_controller.py", "tests/test_nonlinear_controller.py"]
 
 
 def _c(mid, file, block, old, new, tests):
@@ -168,15 +169,15 @@ MUTANTS += [
     _c("road_iso_phase_half", "models/Road/model.c", "Road",
        "d->phase[j] = TWO_PI * uniform01(&d->rng_state);",
        "d->phase[j] = 0.5 * TWO_PI * uniform01(&d->rng_state);", ["tests/test_road.py"]),
-    # Controller
+    # Controller (static map and the actuator lag)
     _c("ctrl_saturation_sign", "models/Controller/model.c", "Controller",
        "if (s > d->u_max) s = d->u_max;", "if (s > d->u_max) s = -d->u_max;",
-       ["tests/test_controller.py"]),
+       _CTRL_TESTS),
     _c("ctrl_lag_decay", "models/Controller/model.c", "Controller",
        "d->u_lag[i] = c + (d->u_lag[i] - c) * decay; /* exact for c held over [t, t+h] */",
-       "d->u_lag[i] = c + (d->u_lag[i] - c) * (1.0 - decay);", ["tests/test_controller.py"]),
+       "d->u_lag[i] = c + (d->u_lag[i] - c) * (1.0 - decay);", _CTRL_TESTS),
     _c("ctrl_unsat_sign", "models/Controller/model.c", "Controller",
-       "if (unsat) *unsat = s;", "if (unsat) *unsat = -s;", ["tests/test_controller.py"]),
+       "if (unsat) *unsat = s;", "if (unsat) *unsat = -s;", _CTRL_TESTS),
     # HubMotor
     _c("motor_eccentric_gap", "models/HubMotor/model.c", "HubMotor",
        "d->ecc = d->gap0 * d->e_r;                                  /* seed 000 sec. 4.2 */",
