@@ -169,11 +169,29 @@ def test_violations_keep_only_violated_limits():
     assert [r["meaning"] for _, r in R.limits_checked(m)] == ["never", "sometimes"]
 
 
+def test_violations_skip_variables_without_limits():
+    m = R.metrics(["a.x", "b.y"], ["m", "m"], np.column_stack([X, X]), time=T,
+                  limits=[{"variable": "b.y", "max": 1.0, "meaning": "only b"}])
+    assert "limits" not in m["a.x"]
+    assert [n for n, _ in R.violations(m)] == ["b.y"] and [n for n, _ in R.limits_checked(m)] == ["b.y"]
+
+
+def test_integer_samples_are_taken_as_floats():
+    # (4e9)^2 overflows int64: the rms must be computed in floating point
+    big = np.array([[4_000_000_000], [-4_000_000_000], [4_000_000_000]], dtype=np.int64)
+    m = R.metrics(["a.n"], ["1"], big)["a.n"]
+    assert m["peak_abs"] == 4e9 and m["rms"] == pytest.approx(4e9, rel=1e-15)
+
+
 def test_bound_line_is_the_bound_the_worst_sample_crossed():
     assert R._bound_line(_rep({"max": 1.0}), X) == 1.0
     assert R._bound_line(_rep({"min": -2.0}), X) == -2.0
     assert R._bound_line(_rep({"abs_max": 2.2}), X) == -2.2      # worst is negative
     assert R._bound_line(_rep({"abs_max": 2.2}, x=-X), -X) == 2.2
+    # worst sample exactly on the max (or min) bound but beyond abs_max: the abs_max line
+    x = np.array([0.0, 2.0, 1.0])
+    assert R._bound_line(_rep({"max": 2.0, "abs_max": 1.5}, x=x, t=T[:3]), x) == 1.5
+    assert R._bound_line(_rep({"min": -2.0, "abs_max": 1.5}, x=-x, t=T[:3]), -x) == -1.5
 
 
 # ----------------------------------------------------------------------------- summaries
@@ -232,3 +250,85 @@ def test_csv_text_round_trips_doubles():
     assert lines[0] == "time,a.x,b.y"
     back = np.array([[float(c) for c in ln.split(",")] for ln in lines[1:]])
     assert np.array_equal(back[:, 0], t) and np.array_equal(back[:, 1:], v)
+
+
+# ----------------------------------------------------------------------------- exact text
+# The terminal summaries and the CSV, written out by hand for small inputs: column widths (the
+# widest cell), the first column left-aligned and the others right-aligned, two spaces apart.
+
+def test_summary_table_text():
+    a = R.metrics(["a.x"], ["m"], np.array([[-2.0], [1.0], [0.0]]))     # peak 2, rms sqrt(1.5)
+    b = R.metrics(["a.x"], ["m"], np.array([[0.5], [0.5], [0.5]]))
+    assert R.summary_table([("A", a), ("B", b)], ["a.x", "b.missing"]).split("\n") == [
+        "variable   A peak  B peak  A rms   B rms",
+        "---------  ------  ------  ------  -----",
+        "a.x             2     0.5  1.2247    0.5",
+        "b.missing       -       -       -      -",
+    ]
+
+
+def test_sweep_summary_table_text_at_eight_points_and_above():
+    eight = R.sweep_summary_table([("A", [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0],
+                                    _sweep_points(range(1, 9)))], ["a.x"])
+    assert eight.split("\n") == [
+        "gbt4970_pulse per sweep point",
+        "variable  case  sweep=1  sweep=2  sweep=3  sweep=4  sweep=5  sweep=6  sweep=7  sweep=8",
+        "--------  ----  -------  -------  -------  -------  -------  -------  -------  -------",
+        "a.x          A        1        2        3        4        5        6        7        8",
+    ]
+    nine = R.sweep_summary_table([("case A", list(range(9)), _sweep_points(range(1, 10)))],
+                                 ["a.x"], metric="peak_abs")
+    assert nine.split("\n") == [
+        "mean over the sweep sweep of peak_abs",
+        "variable  case A",
+        "--------  ------",
+        "a.x            5",
+    ]
+
+
+def _intervals(n):
+    """``a.x`` exceeding 0.5 in ``n`` one-sample intervals at t = 0.5, 1.5, ... (step 0.5 s)."""
+    return np.tile([0.0, 1.0], n)
+
+
+def test_violations_summary_text():
+    lim = [{"variable": "a.x", "max": 0.5, "meaning": "lim"},
+           {"variable": "b.y", "max": 0.5, "meaning": "lim"}]
+    t = 0.5 * np.arange(10)
+    ok = R.metrics(["a.x", "b.y"], ["m", "m"], np.zeros((10, 2)), time=t, limits=lim)
+    bad = R.metrics(["a.x", "b.y"], ["m", "m"],
+                    np.column_stack([_intervals(5), np.concatenate([_intervals(4), [0, 0]])]),
+                    time=t, limits=lim)
+    # one interval of 1.2449 ms: 1.24 ms in total (1001 us per ms would print 1.25)
+    dur = R.metrics(["c.z"], ["m"], np.array([[5.0], [5.0]]), time=np.array([0.0, 0.0012449]),
+                    limits=[{"variable": "c.z", "max": 1.0, "meaning": "other"}])
+    assert R.violations_summary([("ok", ok), ("bad", bad), ("dur", dur)]).split("\n") == [
+        "validity limits (where the model's assumptions stop being true)",
+        "  ok: no limit exceeded",
+        "  bad: lim: a.x > 0.5 at 0.5-0.5 s, 1.5-1.5 s, 2.5-2.5 s, 3.5-3.5 s (+1 more); "
+        "worst 1 at 0.5 s, 0 ms in total",
+        "  bad: lim: b.y > 0.5 at 0.5-0.5 s, 1.5-1.5 s, 2.5-2.5 s, 3.5-3.5 s; "
+        "worst 1 at 0.5 s, 0 ms in total",
+        "  dur: other: c.z > 1 at 0-0.001245 s; worst 5 at 0 s, 1.24 ms in total",
+    ]
+
+
+def test_sweep_violations_summary_text():
+    lim = [{"variable": "a.x", "abs_max": 1.0, "meaning": "lim"}]
+    xs = [10.0, 20.0, 30.0, 40.0, 50.0]
+    # violated at 10, 20, 30 (a run of three) and 50; the largest magnitude 6 first as -6
+    sig = [[0.0, 2.0], [0.0, -6.0], [0.0, 6.0], [0.0, 0.5], [0.0, 1.5]]
+    mets = [R.metrics(["a.x"], ["m"], np.array(s)[:, None], limits=lim) for s in sig]
+    clean = [R.metrics(["a.x"], ["m"], np.zeros((2, 1)), limits=lim) for _ in xs]
+    assert R.sweep_violations_summary([("A", xs, mets), ("B", xs, clean)]).split("\n") == [
+        "validity limits per sweep (where the model's assumptions stop being true)",
+        "  A: lim: a.x |.| > 1 at sweep 10-30, 50 (4 of 5 points; worst -6)",
+        "  B: no limit exceeded at any sweep",
+    ]
+    assert R.sweep_violations_summary([("A", xs, mets)], "speed", "km/h").split("\n")[1] == \
+        "  A: lim: a.x |.| > 1 at speed 10-30, 50 km/h (4 of 5 points; worst -6)"
+
+
+def test_csv_text_is_seventeen_significant_digits():
+    txt = R.csv_text(np.array([0.0, 0.5]), ["a.x", "b.y"], np.array([[1e300, 1.0], [-0.1, -0.0]]))
+    assert txt == "time,a.x,b.y\n0,1.0000000000000001e+300,1\n0.5,-0.10000000000000001,-0\n"
