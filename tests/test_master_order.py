@@ -45,17 +45,21 @@ def _experiment(alg):
 
 
 def chain_yaml(fmus, alg):
+    # ctrl2 takes road.q_rear, whose slot lies between q_front's and dq_front's: the refresh of
+    # ctrl reads two separate runs of the exchange buffer
     return f"""\
         name: chain
         instances:
           road: {{fmu: {fmus['Road']}}}
           ctrl: {{fmu: {fmus['Controller']}}}
+          ctrl2: {{fmu: {fmus['Controller']}}}
         parameters:
           road: {ROAD}
           ctrl: {{"K[1,1]": {K_CHAIN[0]}, "K[1,2]": {K_CHAIN[1]}, actuator_bandwidth: {W_A}}}
         connections:
           - road.q_front -> ctrl.y[1]
           - road.dq_front -> ctrl.y[2]
+          - road.q_rear -> ctrl2.y[1]
         experiment: {_experiment(alg)}
         record: [road.q_front, road.dq_front, "ctrl.u[1]", "ctrl.u_cmd[1]"]
         """
@@ -100,7 +104,8 @@ def _names_by_vr(plan):
 
 
 def refresh_sets(plan):
-    """``{instance: (sources got, {(input, "src.output"), ...})}`` of the Gauss-Seidel refreshes."""
+    """``{instance: (outputs got, {(input, "src.output"), ...} or None)}`` of the Gauss-Seidel
+    refreshes (None: the plan sets nothing before that instance steps)."""
     names = [i.name for i in plan.instances]
     by_vr = _names_by_vr(plan)
     out = {}
@@ -111,7 +116,7 @@ def refresh_sets(plan):
             # a get reads the source's own variables into their slots
             assert {f"{names[g.instance]}.{by_vr[g.instance][int(v)]}" for v in g.vrs} == \
                 {plan.value_names[g.offset + k] for k in range(len(g.vrs))}
-        pairs = set()
+        pairs = None                     # no fmi2SetReal at all when nothing is refreshed
         if r.set is not None:
             assert r.set.instance == r.instance
             pairs = {(by_vr[r.instance][int(v)], plan.value_names[int(s)])
@@ -139,9 +144,9 @@ def test_loop_refresh_sets_are_exactly_the_already_stepped_sources(tmp_path, fmu
     # car.x has no feedthrough: the cycle car <-> ctrl is cut there, the controller steps first
     assert [names[i] for i in plan.gs_order] == ["road", "ctrl", "car"]
     assert refresh_sets(plan) == {
-        "road": (set(), set()),
+        "road": (set(), None),
         # ctrl's only source (car) steps after it: ctrl keeps y(t_k), no refresh
-        "ctrl": (set(), set()),
+        "ctrl": (set(), None),
         # car: refreshed from the road and the controller, both already at t_k+1
         "car": ({"road.q_front", "road.dq_front", "ctrl.u[1]"},
                 {("z_r", "road.q_front"), ("dz_r", "road.dq_front"), ("u", "ctrl.u[1]")}),
@@ -160,8 +165,8 @@ def test_half_car_refresh_sets(tmp_path, fmu_path):
     plan = _plan(tmp_path, halfcar_yaml(fm))
     road = {"road.q_front", "road.q_rear", "road.dq_front", "road.dq_rear"}
     assert refresh_sets(plan) == {
-        "road": (set(), set()),
-        "ctrl": (set(), set()),
+        "road": (set(), None),
+        "ctrl": (set(), None),
         "body": (road | {"ctrl.u[1]", "ctrl.u[2]"},
                  {("q_front", "road.q_front"), ("q_rear", "road.q_rear"),
                   ("dq_front", "road.dq_front"), ("dq_rear", "road.dq_rear"),
@@ -172,9 +177,49 @@ def test_half_car_refresh_sets(tmp_path, fmu_path):
 def test_chain_refreshes_the_controller_from_the_road(tmp_path, fmus):
     plan = _plan(tmp_path, chain_yaml(fmus, "gauss-seidel"))
     assert refresh_sets(plan) == {
-        "road": (set(), set()),
+        "road": (set(), None),
         "ctrl": ({"road.q_front", "road.dq_front"}, {("y[1]", "road.q_front"), ("y[2]", "road.dq_front")}),
+        "ctrl2": ({"road.q_rear"}, {("y[1]", "road.q_rear")}),
     }
+    # road's outputs take consecutive slots in value-reference order (q_front, q_rear, dq_front):
+    # ctrl's refresh needs two gets, one per run of slots
+    ctrl = plan.gs_refresh[[i.name for i in plan.instances].index("ctrl")]
+    assert [plan.value_names[g.offset] for g in ctrl.gets] == ["road.q_front", "road.dq_front"]
+    assert [len(g.vrs) for g in ctrl.gets] == [1, 1]
+
+
+@pytest.mark.parametrize("alg", ["jacobi", "gauss-seidel"])
+def test_compiled_program_is_the_python_loop(tmp_path, fmus, alg):
+    """The op table of the compiled loop: the Python loop's calls, in its order, with the time
+    each failure is reported at (0: the step's start t_k, 1: its end t_k+1, as the Python loop's
+    ``fail`` calls), every set's scratch region inside the scratch buffer."""
+    from orchestrator import master as M
+    plan = _plan(tmp_path, loop_yaml(fmus, alg))
+    pr = M._program(plan)
+    ops, vrpool, srcpool, tmp = pr.arrays()
+    names = [i.name for i in plan.instances]
+    kind = {M._OP_GET: "get", M._OP_SET: "set", M._OP_DOSTEP: "step", M._OP_RGET: "record"}
+    seq = [(kind[int(o[0])], names[int(o[1])], int(o[3])) for o in ops]
+    steps = ([("step", "road", 0), ("step", "ctrl", 0), ("step", "car", 0)] if alg == "jacobi" else
+             [("step", "road", 0), ("step", "ctrl", 0),
+              ("get", "road", 1), ("get", "ctrl", 1), ("set", "car", 0), ("step", "car", 0)])
+    assert seq == steps + [
+        ("get", "road", 1), ("get", "car", 1), ("set", "ctrl", 1), ("set", "car", 1),   # level 0
+        ("get", "ctrl", 1), ("set", "car", 1),                                          # level 1
+        ("record", "road", 1), ("record", "ctrl", 1), ("record", "car", 1)]
+    fn = {"get": "fmi2GetReal", "record": "fmi2GetReal", "set": "fmi2SetReal", "step": "fmi2DoStep"}
+    assert pr.fn == [fn[k] for k, _, _ in seq]
+    regions = []
+    for o in ops:
+        n = int(o[2])
+        if o[0] == M._OP_SET:
+            assert 0 <= o[5] and o[5] + n <= tmp.size
+            regions.append(range(int(o[5]), int(o[5]) + n))
+        if o[0] in (M._OP_GET, M._OP_SET, M._OP_RGET):
+            assert o[4] + n <= vrpool.size
+        if o[0] == M._OP_SET:
+            assert o[6] + n <= srcpool.size
+    assert sum(len(r) for r in regions) == len({i for r in regions for i in r})    # disjoint
 
 
 # ----------------------------------------------------------------------------- references

@@ -131,6 +131,24 @@ def test_limit_report_both_sides_and_no_violation():
     assert ok["n_intervals"] == 0 and ok["intervals"] == [] and ok["excess"] == 0.0
 
 
+def test_limit_report_without_violation_is_complete_and_bounds_are_strict():
+    # samples exactly on a bound do not violate it (value > max, < min, |value| > abs_max)
+    for lim in ({"max": 3.0}, {"min": -5.0}, {"abs_max": 5.0}, {"min": -5.0, "max": 3.0}):
+        r = R.limit_report(T, X, dict({"variable": "a.x"}, **lim))
+        assert r == {"meaning": "", "bound": r["bound"], "min": lim.get("min"),
+                     "max": lim.get("max"), "abs_max": lim.get("abs_max"), "violated": False,
+                     "first": None, "duration": 0.0, "n_intervals": 0, "intervals": [],
+                     "worst": None, "worst_time": None, "excess": 0.0}
+
+
+def test_limit_report_max_and_abs_max_together():
+    # max 2.6 flags 3.0 (t = 1.0); abs_max 4.5 flags -5.0 (t = 2.5): both bounds count
+    r = _rep({"max": 2.6, "abs_max": 4.5})
+    assert r["intervals"] == [[1.0, 1.0], [2.5, 2.5]] and r["n_intervals"] == 2
+    assert (r["worst"], r["excess"]) == (-5.0, pytest.approx(0.5))
+    assert r["bound"] == "> 2.6 or |.| > 4.5"
+
+
 def test_limit_report_violation_at_the_last_sample():
     r = _rep({"max": 0.0}, x=np.array([0.0, 0.0, 1.0, 1.0]), t=np.array([0.0, 1.0, 2.0, 3.0]))
     assert r["intervals"] == [[2.0, 3.0]] and r["duration"] == 1.0 and r["first"] == 2.0
@@ -159,6 +177,14 @@ def test_metrics_attach_limit_reports_by_name_and_element():
     mi = R.metrics(["c.u[1]"], ["N"], X[:, None], limits=[{"variable": "c.u", "max": 1.0,
                                                            "meaning": ""}])
     assert mi["c.u[1]"]["limits"][0]["intervals"] == [[1.0, 2.0], [8.0, 8.0]]
+
+
+def test_metrics_take_limit_objects_of_the_scenario():
+    from orchestrator.limits import Limit
+    lim = Limit(variable="a.x", min=-2.0, max=None, abs_max=None, meaning="lift-off",
+                path="limits.a.x")
+    r = R.metrics(["a.x"], ["m"], X[:, None], time=T, limits=[lim])["a.x"]["limits"][0]
+    assert r["violated"] and r["worst"] == -5.0 and r["meaning"] == "lift-off"
 
 
 def test_violations_keep_only_violated_limits():
