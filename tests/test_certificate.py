@@ -1,4 +1,6 @@
-"""synthesis.certificate: H-infinity norm vs analytic cases and a dense sweep; broken designs.
+"""synthesis.certificate: H-infinity norm vs analytic cases and a dense sweep.
+
+(Designs the certificate must reject: tests/test_certificate_checks.py.)
 
 Analytic references: first-order lowpass k/(tau s + 1) peaks at DC with k; a second-order
 system wn^2/(s^2 + 2 zeta wn s + wn^2) peaks at 1/(2 zeta sqrt(1 - zeta^2)) at
@@ -9,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synthesis import seed000
 from synthesis.certificate import (Certificate, CertificateError, hinf_norm, is_hurwitz,
                                    min_eig_margin, peak_gain_sweep)
 from synthesis.plant import half_car
@@ -108,58 +109,3 @@ def test_certificate_record_and_error_names_checks():
     assert ei.value.failed[0][0] == "b"
     with pytest.raises(CertificateError, match="no_checks"):
         Certificate("empty").raise_if_failed()
-
-
-# ----------------------------------------------------------------------------- broken designs
-
-@pytest.fixture(scope="module")
-def mingamma():
-    return seed000.min_gamma("CLARABEL", w_max=1e-3)
-
-
-@pytest.fixture(scope="module")
-def bump():
-    plant = half_car()
-    dq = seed000.bump_inputs()
-    return plant, dq, seed000.simulate_sweep(plant, np.zeros((2, 8)), dq)
-
-
-def test_min_gamma_design_is_rejected_by_force_check(mingamma, bump):
-    plant, dq, passive = bump
-    with pytest.raises(CertificateError) as ei:
-        seed000.certify("mingamma", plant, mingamma, mingamma["gamma"], dq=dq, passive=passive)
-    names = [n for n, _ in ei.value.failed]
-    assert "sim_bump_force" in names
-    # its LMI and gain checks pass: the failure is the simulated force, nothing else
-    assert not any(n.startswith(("lmi_", "hinf_", "closed_loop")) for n in names)
-
-
-def test_understated_gamma_is_rejected(mingamma, bump):
-    plant, dq, passive = bump
-    with pytest.raises(CertificateError) as ei:
-        seed000.certify("liar", plant, mingamma, 0.9 * mingamma["gamma"], dq=dq, passive=passive,
-                        claimed_guarantees=False)
-    names = [n for n, _ in ei.value.failed]
-    assert "hinf_hamiltonian_le_gamma" in names and "hinf_sweep_le_gamma" in names
-    assert "lmi_solver_form_margin" in names
-
-
-def test_tampered_gain_is_rejected(mingamma, bump):
-    plant, dq, passive = bump
-    K = mingamma["K"].copy()
-    K[0, 0] += 1e5          # front: -100 kN/m added travel stiffness, net negative: unstable
-    bad = dict(mingamma, K=K)
-    with pytest.raises(CertificateError) as ei:
-        seed000.certify("flipped", plant, bad, mingamma["gamma"], dq=dq, passive=passive,
-                        claimed_guarantees=False)
-    names = [n for n, _ in ei.value.failed]
-    assert "K_equals_NQinv" in names and "closed_loop_hurwitz" in names
-    assert "hinf_hamiltonian_le_gamma" in names
-
-
-def test_non_optimal_solver_status_is_rejected(mingamma, bump):
-    plant, dq, passive = bump
-    bad = dict(mingamma, solver=dict(mingamma["solver"], status="optimal_inaccurate"))
-    with pytest.raises(CertificateError, match="solver_status"):
-        seed000.certify("inaccurate", plant, bad, mingamma["gamma"], dq=dq, passive=passive,
-                        claimed_guarantees=False)

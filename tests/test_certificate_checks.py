@@ -662,3 +662,52 @@ def test_records_match_the_documented_check_names(base0, p1, raw1):
     d = s1.certify("x", p1, raw1.K, False, _gamma(raw1), "full", s1._thm3_lmis(p1, raw1, raw1.K, False),
                    status=raw1.status, identities=s1._cov_residual(p1, raw1, raw1.K, False))
     assert {n for s, n, *_ in rows if s == "seed001"} == set(d["checks"])
+
+
+# ============================================================================= far past the thresholds
+# The first rejection tests (moved from test_certificate.py): the plain min-gamma design, an
+# understated gamma at 0.9x, a gain tampered with by 1e5.
+
+@pytest.fixture(scope="module")
+def mingamma():
+    return s0.min_gamma("CLARABEL", w_max=1e-3)
+
+
+@pytest.fixture(scope="module")
+def bump():
+    plant = half_car()
+    dq = s0.bump_inputs()
+    return plant, dq, s0.simulate_sweep(plant, np.zeros((2, 8)), dq)
+
+
+def test_min_gamma_design_is_rejected_by_force_check(mingamma, bump):
+    plant, dq, passive = bump
+    with pytest.raises(C.CertificateError) as ei:
+        s0.certify("mingamma", plant, mingamma, mingamma["gamma"], dq=dq, passive=passive)
+    names = [n for n, _ in ei.value.failed]
+    assert "sim_bump_force" in names
+    # its LMI and gain checks pass: the failure is the simulated force, nothing else
+    assert not any(n.startswith(("lmi_", "hinf_", "closed_loop")) for n in names)
+
+
+def test_understated_gamma_is_rejected(mingamma, bump):
+    plant, dq, passive = bump
+    with pytest.raises(C.CertificateError) as ei:
+        s0.certify("liar", plant, mingamma, 0.9 * mingamma["gamma"], dq=dq, passive=passive,
+                   claimed_guarantees=False)
+    names = [n for n, _ in ei.value.failed]
+    assert "hinf_hamiltonian_le_gamma" in names and "hinf_sweep_le_gamma" in names
+    assert "lmi_solver_form_margin" in names
+
+
+def test_tampered_gain_is_rejected(mingamma, bump):
+    plant, dq, passive = bump
+    K = mingamma["K"].copy()
+    K[0, 0] += 1e5          # front: -100 kN/m added travel stiffness, net negative: unstable
+    bad = dict(mingamma, K=K)
+    with pytest.raises(C.CertificateError) as ei:
+        s0.certify("flipped", plant, bad, mingamma["gamma"], dq=dq, passive=passive,
+                   claimed_guarantees=False)
+    names = [n for n, _ in ei.value.failed]
+    assert "K_equals_NQinv" in names and "closed_loop_hurwitz" in names
+    assert "hinf_hamiltonian_le_gamma" in names
