@@ -9,10 +9,13 @@
 #                           commit the diff with the reason in the message)
 #   make bench  co-simulation timings side by side (bench/bench_cosim.py, docs/performance.md);
 #               needs the FMUs and gains of `make fmus`
+#   make mutation  mutation testing, long, not part of `make test` (docs/mutation.md): hand-written
+#               mutants (certificate weakenings, C framework/blocks) and mutmut on orchestrator/ and
+#               synthesis/, one process at nice 19
 PYTHON ?= python
 DEPS_STAMP := build/.deps-installed
 
-.PHONY: deps fmus blocks gains test clean reproduce update-references bench
+.PHONY: deps fmus blocks gains test clean reproduce update-references bench mutation
 
 deps: $(DEPS_STAMP)
 
@@ -46,3 +49,16 @@ clean:
 # Depends on the FMU builds only (not on recomputing the gains): run `make fmus` once first.
 bench: blocks
 	$(PYTHON) bench/bench_cosim.py $(BENCH_ARGS)
+
+# Mutation testing (docs/mutation.md): first the hand-written one-line mutants (certificate
+# weakenings and C mutants, each applied to a copy of the repository, the block rebuilt, its tests
+# run), then mutmut ([tool.mutmut] in pyproject.toml). Installs the "mutation" extra once.
+MUTATION_STAMP := build/.mutation-deps-installed
+
+$(MUTATION_STAMP): pyproject.toml
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check -e ".[test,mutation]"
+	@mkdir -p build && touch $@
+
+mutation: fmus $(MUTATION_STAMP)
+	-$(PYTHON) tests/mutation/run_mutants.py --set all
+	$(PYTHON) tests/mutation/run_mutmut.py

@@ -3,12 +3,11 @@
     python tests/mutation/run_mutmut.py [--patterns PATTERN ...] [--report FILE]
 
 The configuration is ``[tool.mutmut]`` in pyproject.toml: the files (results, plan, master,
-certificate, the two seeds' certificates and seed001_check), only the lines the selected unit-level
-tests execute (``mutate_only_covered_lines``), and those tests. This script runs ``mutmut run``
-with one worker at the lowest priority (``nice -n 19 mutmut run --max-children 1``) on the mutant
-name patterns below (seed000.py and seed001.py: only their certificate functions; the synthesis
-itself is tested by the slow design tests, outside this run), then prints the score and every
-surviving mutant with its diff (``mutmut show``). docs/mutation.md records the last run.
+certificate), only the lines the selected unit-level tests execute
+(``mutate_only_covered_lines``), and those tests. This script runs ``mutmut run`` with one worker
+at the lowest priority (``nice -n 19 mutmut run --max-children 1``) on the mutant name patterns
+below, then prints the score and every surviving mutant with its diff (``mutmut show``).
+docs/mutation.md records the last run.
 Needs ``pip install -e ".[mutation]"`` (mutmut). Work folder: ``mutants/`` (git-ignored).
 """
 from __future__ import annotations
@@ -22,17 +21,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
-_S0 = ["certify", "lmi_checks", "closed_loop_checks", "bump_simulations", "bump_checks",
-       "energy_checks", "_published_variables", "published_lmis", "solver_form_lmis",
-       "simulate_sweep", "sweep_metrics"]
-_S1 = ["certify", "lmi_check", "closed_loop_figures", "closed_loop_checks", "bump_figures",
-       "bump_check", "band_peak", "_thm3_lmis", "_cov_residual"]
-
-#: mutant-name patterns (fnmatch) of the run
-PATTERNS = (["orchestrator.results.*", "orchestrator.plan.*", "orchestrator.master.*",
-             "synthesis.certificate.*", "synthesis.seed001_check.*"]
-            + [f"synthesis.seed000.x_{f}__mutmut_*" for f in _S0]
-            + [f"synthesis.seed001.x_{f}__mutmut_*" for f in _S1])
+#: mutant-name patterns (fnmatch) of the run: every function of results.py; the plan's levels,
+#: Gauss-Seidel order and refresh sets; the compiled loop's program; the certificate tools
+PATTERNS = (["orchestrator.results.*"]
+            + [f"orchestrator.plan.xǁ_Resolverǁ{f}__mutmut_*" for f in ("_build", "_order", "_gs_order")]
+            + ["orchestrator.master.x__program__mutmut_*", "orchestrator.master.xǁ_Programǁ*"]
+            + [f"synthesis.certificate.x_{f}__mutmut_*" for f in (
+                "is_hurwitz", "min_eig_margin", "freq_response", "sigma_max_at", "peak_gain_sweep",
+                "_hamiltonian", "_imag_axis_freqs", "_smax", "hinf_norm", "closed_loop_figures")]
+            + ["synthesis.certificate.xǁCertificateǁ*", "synthesis.certificate.xǁCertificateErrorǁ*"])
 
 _STATUS = re.compile(r"^\s+(\S+__mutmut_\d+): (\S.*)$")
 
