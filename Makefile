@@ -1,7 +1,11 @@
 # Top-level targets.
-#   make fmus   install the Python dependencies (once), build every block's FMU into fmus/ and
-#               compute the controller gains (gains/*.json, fmus/Controller_<design>.fmu)
-#   make gains  recompute every certified design (python -m synthesis all)
+#   make fmus   install the Python dependencies (once), build every block's FMU into fmus/
+#               (FMI 2.0) and fmus/fmi3/ (FMI 3.0, same file names), each with linux64 and, when
+#               the MinGW-w64 cross-compiler x86_64-w64-mingw32-gcc is installed, win64 binaries,
+#               and compute the controller gains (gains/*.json, fmus/Controller_<design>.fmu,
+#               fmus/fmi3/Controller_<design>.fmu)
+#   make gains  recompute every certified design: every spec of synthesis/designs/*.yaml
+#               (python -m synthesis all; one spec: python -m synthesis design FILE.yaml)
 #   make test   everything above, then the test suite
 #   make reproduce          every figure and table of both papers from the FMUs -> results/report.md
 #                           (docs/reproduce.md)
@@ -9,13 +13,15 @@
 #                           commit the diff with the reason in the message)
 #   make bench  co-simulation timings side by side (bench/bench_cosim.py, docs/performance.md);
 #               needs the FMUs and gains of `make fmus`
+#   make fuzz-scenarios  a long Hypothesis run of the scenario-loader fuzzer (FUZZ_EXAMPLES,
+#               default 5000, about 10 min; docs/scenario-fuzzing.md)
 #   make mutation  mutation testing, long, not part of `make test` (docs/mutation.md): hand-written
 #               mutants (certificate weakenings, C framework/blocks) and mutmut on orchestrator/ and
 #               synthesis/, one process at nice 19
 PYTHON ?= python
 DEPS_STAMP := build/.deps-installed
 
-.PHONY: deps fmus blocks gains test clean reproduce update-references bench mutation
+.PHONY: deps fmus blocks gains test clean reproduce update-references bench fuzz-scenarios mutation
 
 deps: $(DEPS_STAMP)
 
@@ -26,9 +32,12 @@ $(DEPS_STAMP): pyproject.toml
 
 blocks: deps
 	$(PYTHON) -m models.build --out fmus
+	$(PYTHON) -m models.build --fmi-version 3 --out fmus/fmi3
 
+# the FMI 3.0 controller of each design, from the gains file the synthesis wrote
 gains: blocks
 	$(PYTHON) -m synthesis all
+	$(PYTHON) -m models.build Controller --fmi-version 3 --designs gains --out fmus/fmi3
 
 fmus: blocks gains
 
@@ -49,6 +58,13 @@ clean:
 # Depends on the FMU builds only (not on recomputing the gains): run `make fmus` once first.
 bench: blocks
 	$(PYTHON) bench/bench_cosim.py $(BENCH_ARGS)
+
+# Long run of the scenario-loader fuzzer (tests/test_scenario_fuzz.py; `make test` runs 150
+# examples). Failing examples are kept in build/hypothesis and replayed first next time.
+FUZZ_EXAMPLES ?= 5000
+fuzz-scenarios: blocks
+	SCENARIO_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PYTHON) -m pytest -q tests/test_scenario_fuzz.py \
+	    --hypothesis-show-statistics
 
 # Mutation testing (docs/mutation.md): first the hand-written one-line mutants (certificate
 # weakenings and C mutants, each applied to a copy of the repository, the block rebuilt, its tests

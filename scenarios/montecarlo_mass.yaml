@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # Monte-Carlo robustness of the seed 000 active suspension: 1000 half cars with the sprung mass,
 # pitch inertia and both suspension stiffnesses drawn uniformly within +-20 % of Table 1, on the
 # GB/T 4970 pulse road at 40 km/h with 10 % hub-motor eccentricity; passive vs the nominal
@@ -20,6 +21,12 @@ sweep:
     body.I_s:  {uniform: [0.8, 1.2], relative: true}
     body.k_sf: {uniform: [0.8, 1.2], relative: true}
     body.k_sr: {uniform: [0.8, 1.2], relative: true}
+# The active case runs the nominal design on cars it was not designed for, on purpose: declared
+# here, so that the design-mismatch check (docs/scenario-format.md) allows it and metrics.json
+# records it.
+design_mismatch:
+  reason: "Monte-Carlo robustness of the nominal seed000_hinf design to +-20 % of m_s, I_s, k_sf, k_sr"
+  allow: [body.m_s, body.I_s, body.k_sf, body.k_sr]
 cases:
   passive:
     label: passive

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from synthesis import __main__ as cli
 from synthesis import certificate as C
@@ -36,6 +37,7 @@ from synthesis import seed000 as s0
 from synthesis import seed001 as s1
 from synthesis import seed001_solve as so
 from synthesis.plant import half_car, quarter_car
+from synthesis.spec import registry as spec_registry
 
 ROOT = Path(__file__).resolve().parents[1]
 PAST, INSIDE = 0.9, 1.1      # a negative margin bound b: figure at PAST*b fails, INSIDE*b passes
@@ -66,13 +68,28 @@ def _bisect(f, lo, hi, target, n=200):
     return 0.5 * (lo + hi)
 
 
-def _cli_fails(monkeypatch, tmp_path, design, patches, names):
+def _spec_folder(tmp_path, name, edit):
+    """A folder holding only ``synthesis/designs/<name>.yaml`` with ``edit(spec)`` applied."""
+    doc = yaml.safe_load((ROOT / "synthesis" / "designs" / f"{name}.yaml").read_text(encoding="utf-8"))
+    edit(doc)
+    folder = tmp_path / "designs"
+    folder.mkdir()
+    (folder / f"{name}.yaml").write_text(yaml.safe_dump(doc), encoding="utf-8")
+    return folder
+
+
+def _cli_fails(monkeypatch, tmp_path, design, patches, names, edit=None):
     """Run ``python -m synthesis DESIGN`` in-process with ``patches``; assert exit 1, nothing written.
 
+    ``edit(spec)`` changes the design's spec (``synthesis/designs/DESIGN.yaml``: its
+    constraints, plant parameters or certificate inputs) in a copy the registry reads instead.
     Returns the set of failed checks named on stderr (asserted to contain ``names``).
     """
     for obj, attr, value in patches:
         monkeypatch.setattr(obj, attr, value)
+    if edit is not None:
+        folder = _spec_folder(tmp_path, design, edit)
+        monkeypatch.setattr(cli, "registry", lambda: spec_registry(folder))
     gains, fmus = tmp_path / "gains", tmp_path / "fmus"
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
@@ -128,13 +145,10 @@ def _cert0(p0, sol, gamma, dq, plant=None):
     return set()
 
 
-def _cli0(monkeypatch, tmp_path, names, sol, plant=None, bump=None, extra=()):
+def _cli0(monkeypatch, tmp_path, names, sol, extra=(), edit=None):
+    """``python -m synthesis seed000_hinf`` with the LMI solution ``sol`` (and a spec ``edit``)."""
     patches = [(s0, "solve_hinf", lambda *a, **k: sol)] + list(extra)
-    if plant is not None:
-        patches.append((s0, "half_car", lambda *a, **k: plant))
-    if bump is not None:
-        patches.append((s0, "bump_defaults", lambda: bump))
-    return _cli_fails(monkeypatch, tmp_path, "seed000_hinf", patches, names)
+    return _cli_fails(monkeypatch, tmp_path, "seed000_hinf", patches, names, edit)
 
 
 def _worst_solver_form(p0, sol):
@@ -349,8 +363,11 @@ def test_seed000_sim_bump_travel(p0, sol0, dq0, base0, monkeypatch, tmp_path):
     past = _travel_limited(act, 1 + OVER)
     assert _bump0(past, base0[1]) == {"sim_bump_travel"}
     assert _bump0(_travel_limited(act, 1 - OVER), base0[1]) == set()
-    # the whole certificate on that plant: its LMIs (24) see the new limits and still hold
-    assert _cli0(monkeypatch, tmp_path, ["sim_bump_travel"], sol0, plant=past) == {"sim_bump_travel"}
+    # the design's spec with those travel limits: its LMIs (24) see them too and still hold
+    def edit(spec):
+        spec["constraints"]["travel_front"] = past.limits["z1_max"]
+        spec["constraints"]["travel_rear"] = past.limits["z2_max"]
+    assert _cli0(monkeypatch, tmp_path, ["sim_bump_travel"], sol0, edit=edit) == {"sim_bump_travel"}
 
 
 def test_seed000_sim_bump_force(p0, sol0, dq0, base0, monkeypatch, tmp_path):
@@ -359,8 +376,12 @@ def test_seed000_sim_bump_force(p0, sol0, dq0, base0, monkeypatch, tmp_path):
     def higher(factor):   # the responses are linear in the bump height
         return dict(b, bump_height=b["bump_height"] * factor * p0.limits["F_max"] / met["max_u"])
     past = higher(1 + OVER)
+    assert _cert0(p0, sol0, sol0["gamma"], s0.bump_inputs(bump=past)) == {"sim_bump_force"}
     assert _cert0(p0, sol0, sol0["gamma"], s0.bump_inputs(bump=higher(1 - OVER))) == set()
-    assert _cli0(monkeypatch, tmp_path, ["sim_bump_force"], sol0, bump=past) == {"sim_bump_force"}
+    # the design's spec with that bump: nothing written
+    def edit(spec):
+        spec.setdefault("certificate", {})["road"] = {"bump_height": past["bump_height"]}
+    assert _cli0(monkeypatch, tmp_path, ["sim_bump_force"], sol0, edit=edit) == {"sim_bump_force"}
 
 
 # --- sim_energy_w_max_constraints, sim_energy_w_u_force
@@ -416,7 +437,7 @@ def _gamma(raw):
 
 
 def _cert1(p1, raw, gamma=None, kind="full", K=None, lmis=None, identities=None, plant=None,
-           bump_height=None, status=None):
+           bump=None, status=None):
     """Failed checks of ``seed001.certify`` on the full SF design (defaults: its own inputs)."""
     K = raw.K if K is None else K
     try:
@@ -424,15 +445,16 @@ def _cert1(p1, raw, gamma=None, kind="full", K=None, lmis=None, identities=None,
                    s1._thm3_lmis(p1, raw, raw.K, False) if lmis is None else lmis,
                    status=raw.status if status is None else status,
                    identities=s1._cov_residual(p1, raw, raw.K, False) if identities is None
-                   else identities, bump_height=bump_height)
+                   else identities, bump=bump)
     except C.CertificateError as e:
         return {n for n, _ in e.failed}
     return set()
 
 
-def _cli1(monkeypatch, tmp_path, names, raw, extra=()):
+def _cli1(monkeypatch, tmp_path, names, raw, extra=(), edit=None):
+    """``python -m synthesis seed001_full_sf`` with the raw LMI solution ``raw``."""
     patches = [(s1, "_full_sf_raw", lambda *a, **k: raw)] + list(extra)
-    return _cli_fails(monkeypatch, tmp_path, "seed001_full_sf", patches, names)
+    return _cli_fails(monkeypatch, tmp_path, "seed001_full_sf", patches, names, edit)
 
 
 @pytest.fixture(scope="module")
@@ -442,7 +464,7 @@ def figs1(p1, raw1):
 
 @pytest.fixture(scope="module")
 def bumps1(p1, raw1):
-    return s1.bump_figures(p1, raw1.K)
+    return s1.bump_figures(p1, raw1.K, s1.bump_defaults())
 
 
 def _judge1(figs, gamma, kind="full"):
@@ -588,9 +610,10 @@ def test_seed001_bump_travel(p1, raw1, bumps1, monkeypatch, tmp_path):
     past = quarter_car({"z_max": z / (1 + OVER)})
     assert _cert1(p1, raw1, plant=past) == {"bump_constraints"}
     assert _cert1(p1, raw1, plant=quarter_car({"z_max": z / (1 - OVER)})) == set()
-    # the design built on that plant (its own solution kept): (30) rebuilt with the new z_max too
-    _cli1(monkeypatch, tmp_path, ["bump_constraints"], raw1,
-          extra=[(s1, "quarter_car", lambda *a, **k: past)])
+    # the design's spec on that car (its solution kept): (30) is rebuilt with the new z_max too
+    def edit(spec):
+        spec["plant"]["parameters"] = {"z_max": past.params["z_max"]}
+    _cli1(monkeypatch, tmp_path, ["bump_constraints"], raw1, edit=edit)
 
 
 def test_seed001_bump_tyre_load(p1, raw1, bumps1):
@@ -603,11 +626,14 @@ def test_seed001_bump_tyre_load(p1, raw1, bumps1):
 def test_seed001_bump_force(p1, raw1, bumps1, monkeypatch, tmp_path):
     u = _peak(bumps1, "u_peak_N") / p1.u_scale
     assert _peak(bumps1, "travel_ratio") / u < 1 and _peak(bumps1, "tyre_load_ratio") / u < 1
-    h = lambda f: s1.BUMP_HEIGHT * f / u          # noqa: E731 -- responses linear in the height
-    assert _cert1(p1, raw1, bump_height=h(1 + OVER)) == {"bump_constraints"}
-    assert _cert1(p1, raw1, bump_height=h(1 - OVER)) == set()
-    assert _cli1(monkeypatch, tmp_path, ["bump_constraints"], raw1,
-                 extra=[(s1, "BUMP_HEIGHT", h(1 + OVER))]) == {"bump_constraints"}
+    b = s1.bump_defaults()
+    h = lambda f: dict(b, h=b["h"] * f / u)       # noqa: E731 -- responses linear in the height
+    assert _cert1(p1, raw1, bump=h(1 + OVER)) == {"bump_constraints"}
+    assert _cert1(p1, raw1, bump=h(1 - OVER)) == set()
+
+    def edit(spec):
+        spec.setdefault("certificate", {})["road"] = {"cosine_height": h(1 + OVER)["h"]}
+    assert _cli1(monkeypatch, tmp_path, ["bump_constraints"], raw1, edit=edit) == {"bump_constraints"}
 
 
 # ============================================================================= the documentation
