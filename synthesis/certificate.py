@@ -298,14 +298,15 @@ def closed_loop_figures(A, B, C, D, omegas, tol: float = 1e-6) -> dict:
     Returns
     -------
     dict
-        ``hurwitz`` (bool), ``max_real_part``, ``hinf``, ``omega_hinf`` (:func:`hinf_norm`;
-        ``inf`` when not Hurwitz), ``sweep``, ``omega_sweep`` (:func:`peak_gain_sweep`).
+        ``max_real_part`` (of the poles; the Hurwitz test is the judge's), ``hinf``,
+        ``omega_hinf`` (:func:`hinf_norm`; ``inf`` when not Hurwitz), ``sweep``, ``omega_sweep``
+        (:func:`peak_gain_sweep`).
     """
-    ok, mr = is_hurwitz(A)
+    _, mr = is_hurwitz(A)
     pk_h, w_h = hinf_norm(A, B, C, D, tol=tol)
     pk_s, w_s = peak_gain_sweep(A, B, C, D, omegas)
-    return {"hurwitz": ok, "max_real_part": mr, "hinf": pk_h, "omega_hinf": w_h,
-            "sweep": pk_s, "omega_sweep": w_s}
+    return {"max_real_part": mr, "hinf": pk_h, "omega_hinf": w_h, "sweep": pk_s,
+            "omega_sweep": w_s}
 
 
 # Scope of every certificate (docs/nonlinear.md, section 5): the checks verify the LINEAR plant

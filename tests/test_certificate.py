@@ -95,17 +95,59 @@ def test_is_hurwitz_and_min_eig_margin():
     assert not ok and mr == pytest.approx(0.0, abs=1e-12)
     assert min_eig_margin(np.diag([-2.0, -0.5])) == pytest.approx(-0.5)
     assert min_eig_margin([[0.0, 2.0], [0.0, 0.0]]) == pytest.approx(1.0)   # symmetric part
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="M must be square"):
         min_eig_margin(np.zeros((2, 3)))
+    # the largest eigenvalue, not the second (3x3: they differ)
+    assert min_eig_margin(np.diag([-3.0, -2.0, -1.0])) == pytest.approx(-1.0)
+    # a required margin: every real part below -margin
+    assert is_hurwitz(np.diag([-1.0, -0.3]), margin=0.2)[0]
+    assert not is_hurwitz(np.diag([-1.0, -0.3]), margin=0.5)[0]
+    with pytest.raises(ValueError, match="A must be a 2-D array"):
+        is_hurwitz(np.zeros((2, 2, 2)))
+    with pytest.raises(ValueError, match="M must be a 2-D array"):
+        min_eig_margin(np.zeros((2, 2, 2)))
+
+
+def test_triangular_system_norm():
+    # A upper triangular (scipy's balancing could permute it; the scaling must stay a similarity):
+    # G = 1 / ((s + 1)(s + 2)) peaks at DC with 1/2
+    pk, w = hinf_norm([[-1.0, 1.0], [0.0, -2.0]], [[0.0], [1.0]], [[1.0, 0.0]], None)
+    assert pk == pytest.approx(0.5, rel=1e-9) and w == 0.0
+    pk, _ = hinf_norm([[-1.0, 0.0], [1.0, -2.0]], [[1.0], [0.0]], [[0.0, 1.0]], None)
+    assert pk == pytest.approx(0.5, rel=1e-9)
+
+
+def test_peak_gain_sweep_grid_edges():
+    lp = ([[-1.0]], [[1.0]], [[3.0]], [[0.0]])          # 3 / (s + 1): peak 3 at DC
+    assert peak_gain_sweep(*lp, [0.0, 1.0, 10.0]) == (pytest.approx(3.0, rel=1e-15), 0.0)
+    assert peak_gain_sweep(*lp, [1.0]) == (pytest.approx(3.0 / np.sqrt(2.0), rel=1e-15), 1.0)
+    # the peak on the first point of the second chunk of 4096 frequencies
+    grid = np.concatenate([np.linspace(1.0, 2.0, 4096), [0.0], np.linspace(3.0, 4.0, 10)])
+    assert peak_gain_sweep(*lp, grid) == (pytest.approx(3.0, rel=1e-15), 0.0)
+    for bad in ([], [1.0, np.nan], [np.inf]):
+        with pytest.raises(ValueError, match="non-empty array of finite"):
+            peak_gain_sweep(*lp, bad)
 
 
 def test_certificate_record_and_error_names_checks():
     c = Certificate("demo")
-    c.add("a", True, "fine", x=np.float64(1.0))
-    c.add("b", False, "broken", y=np.array([1, 2]))
-    assert not c.passed and [n for n, _ in c.failed()] == ["b"]
-    with pytest.raises(CertificateError, match="b") as ei:
+    assert c.add("a", True, "fine", x=np.float64(1.0)) is True
+    assert c.add("b", False, "broken", y=np.array([1, 2])) is False
+    assert c.add("c", 0) is False
+    # the record: passed, detail (default ""), the figures as plain Python numbers and lists
+    assert c.checks["a"] == {"passed": True, "detail": "fine", "x": 1.0}
+    assert type(c.checks["a"]["x"]) is float and c.checks["b"]["y"] == [1, 2]
+    assert c.checks["c"] == {"passed": False, "detail": ""}
+    assert not c.passed and [n for n, _ in c.failed()] == ["b", "c"]
+    with pytest.raises(CertificateError) as ei:
         c.raise_if_failed()
-    assert ei.value.failed[0][0] == "b"
-    with pytest.raises(CertificateError, match="no_checks"):
+    assert str(ei.value) == ("design 'demo' failed certificate check(s): b, c\n"
+                             "  b: broken\n"
+                             "  c:")
+    assert ei.value.design == "demo" and [n for n, _ in ei.value.failed] == ["b", "c"]
+    with pytest.raises(CertificateError) as ei:
         Certificate("empty").raise_if_failed()
+    assert str(ei.value) == ("design 'empty' failed certificate check(s): no_checks\n"
+                             "  no_checks: no check was run")
+    assert ei.value.design == "empty"
+    assert CertificateError("x", [("k", {})]).args[0] == "design 'x' failed certificate check(s): k\n  k:"

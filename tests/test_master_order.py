@@ -25,6 +25,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from orch_helpers import write
+from orchestrator.errors import ScenarioError
 from orchestrator.master import run
 from orchestrator.plan import model_info, validate
 
@@ -157,6 +158,52 @@ def test_loop_refresh_sets_are_exactly_the_already_stepped_sources(tmp_path, fmu
           ("ctrl.y[2]", "car.x[2]"), ("ctrl.y[3]", "car.x[4]")}),
         ({"ctrl.u[1]"}, {("car.u", "ctrl.u[1]")}),
     ]
+
+
+def test_plan_records_instance_by_instance_with_units(tmp_path, fmus):
+    plan = _plan(tmp_path, loop_yaml(fmus, "jacobi"))
+    assert (plan.scenario, plan.case, plan.sweep_value) == ("loop", "default", None)
+    assert plan.record_names == ("road.q_front", "ctrl.u[1]", "ctrl.u_cmd[1]", "car.x[1]",
+                                 "car.x[2]", "car.x[3]", "car.x[4]", "car.body_acc")
+    assert plan.record_units == ("m", "N", "N", "", "", "", "", "m/s2")
+    # one get per instance into consecutive slots of the record row
+    names = [i.name for i in plan.instances]
+    assert [(names[g.instance], g.offset, len(g.vrs)) for g in plan.record] == [
+        ("road", 0, 1), ("ctrl", 1, 2), ("car", 3, 5)]
+
+
+def test_gauss_seidel_order_follows_the_data_not_the_declaration(tmp_path, fmus):
+    # the controller declared before the road it reads: the road still steps first
+    text = chain_yaml(fmus, "gauss-seidel").replace(
+        "  road: {fmu: %s}\n          ctrl: {fmu: %s}\n" % (fmus["Road"], fmus["Controller"]),
+        "  ctrl: {fmu: %s}\n          road: {fmu: %s}\n" % (fmus["Controller"], fmus["Road"]))
+    plan = _plan(tmp_path, text)
+    names = [i.name for i in plan.instances]
+    assert names[:2] == ["ctrl", "road"] and [names[i] for i in plan.gs_order] == ["road", "ctrl", "ctrl2"]
+    res = run(plan, loop="python")
+    u = res.values[:, list(res.plan.record_names).index("ctrl.u[1]")]
+    assert np.array_equal(u, chain_reference(road_samples(fmus, tmp_path), "gauss-seidel")[:, 2])
+
+
+def test_algebraic_loop_is_named(tmp_path, fmus):
+    # two controllers feeding each other: u depends directly on y, no order exists
+    text = f"""\
+        name: cycle
+        instances:
+          a: {{fmu: {fmus['Controller']}}}
+          b: {{fmu: {fmus['Controller']}}}
+        connections:
+          - a.u[1] -> b.y[1]
+          - b.u[1] -> a.y[1]
+        experiment: {_experiment("jacobi")}
+        record: ["a.u[1]"]
+        """
+    with pytest.raises(ScenarioError) as ei:
+        _plan(tmp_path, text)
+    assert str(ei.value).endswith(
+        "s.yaml: connections[0]: algebraic loop: a cycle of direct-feedthrough dependencies cannot be "
+        "ordered: a.u[1] -> b.y[1], b.u[1] -> a.y[1] (each output depends directly on the input "
+        "that precedes it in the loop)")
 
 
 def test_half_car_refresh_sets(tmp_path, fmu_path):

@@ -358,3 +358,19 @@ def test_sweep_violations_summary_text():
 def test_csv_text_is_seventeen_significant_digits():
     txt = R.csv_text(np.array([0.0, 0.5]), ["a.x", "b.y"], np.array([[1e300, 1.0], [-0.1, -0.0]]))
     assert txt == "time,a.x,b.y\n0,1.0000000000000001e+300,1\n0.5,-0.10000000000000001,-0\n"
+
+
+def test_sweep_summaries_with_failed_points():
+    pts = _sweep_points([3.0, 5.0, 7.0])
+    few = R.sweep_summary_table([("A", [1.0, 2.0, 3.0], [pts[0], None, pts[2]])], ["a.x"])
+    assert few.split("\n")[-1] == "a.x          A        3   failed        7"
+    many = [("A", list(range(9)), pts + [None] * 6), ("B", list(range(9)), [None] * 9)]
+    assert R.sweep_summary_table(many, ["a.x"]).split("\n")[-1] == "a.x       5 (6 failed)  all failed"
+    lim = [{"variable": "a.x", "abs_max": 1.0, "meaning": "lim"}]
+    clean = R.metrics(["a.x"], ["m"], np.zeros((2, 1)), limits=lim)
+    bad = R.metrics(["a.x"], ["m"], np.array([[0.0], [2.0]]), limits=lim)
+    # a failed point is neither a violation nor a clean point; a clean case before a violated one
+    txt = R.sweep_violations_summary([("A", [1.0, 2.0], [clean, None]),
+                                      ("B", [1.0, 2.0], [None, bad])])
+    assert txt.split("\n")[1:] == ["  A: no limit exceeded at any sweep",
+                                    "  B: lim: a.x |.| > 1 at sweep 2 (1 of 2 points; worst 2)"]

@@ -103,7 +103,7 @@ MUTANTS = [
 
 
 # --- C: the framework and the blocks (the block is rebuilt first, then its tests run)
-FW, PWL, LA = ("models/framework/fmi2_framework.c", "models/framework/pwl.c",
+FW, PWL, LA = ("models/framework/framework.c", "models/framework/pwl.c",
                "models/framework/linalg.c")
 _FW_TESTS = ["tests/test_fmi_framework.py"]
 _CTRL_TESTS = ["tests/test_controller.py", "tests/test_nonlinear_controller.py"]
@@ -182,4 +182,23 @@ MUTANTS += [
     _c("motor_eccentric_gap", "models/HubMotor/model.c", "HubMotor",
        "d->ecc = d->gap0 * d->e_r;                                  /* seed 000 sec. 4.2 */",
        "d->ecc = 0.5 * d->gap0 * d->e_r;", ["tests/test_hubmotor.py"]),
+]
+
+
+# --- Python: mutmut survivors whose killing tests are outside its (fast) selection, checked here
+_FMI3 = ["tests/test_orchestrator_fmi3.py"]
+
+
+def _py(mid, file, old, new, tests):
+    return {"set": "python", "id": mid, "file": file, "old": old, "new": new, "tests": tests}
+
+
+MUTANTS += [
+    _py("py_fmi3_op_offset", "orchestrator/master.py",
+        "return kind + (fmiapi.OP_FMI3 if v == 3 else 0)", "return kind", _FMI3),
+    _py("py_fmi3_program_versions", "orchestrator/master.py",
+        'pr = _Program(getattr(i, "fmi_version", 2) for i in plan.instances)',
+        "pr = _Program(2 for i in plan.instances)", _FMI3),
+    _py("py_fmi3_plan_version", "orchestrator/plan.py",
+        "infos[n].fmi_version)", ")", _FMI3),
 ]

@@ -1,6 +1,6 @@
 """Hand-written mutants: one-line patches applied one at a time to a copy of the repository.
 
-    python tests/mutation/run_mutants.py [--set certificate|c|all] [--only ID ...] [--jobs-nice N]
+    python tests/mutation/run_mutants.py [--set certificate|c|python|all] [--only ID ...] [--keep DIR]
 
 Each mutant (``tests/mutation/mutants.py``) is an id, a file, the exact text of one line (without
 its indentation) and its replacement, and the tests that should catch it. The repository is
@@ -113,7 +113,7 @@ def run(mutants, timeout=1800, keep=None):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python tests/mutation/run_mutants.py",
                                  description=__doc__.split("\n\n")[0])
-    ap.add_argument("--set", default="all", help="certificate, c or all (default)")
+    ap.add_argument("--set", default="all", help="certificate, c, python or all (default)")
     ap.add_argument("--only", nargs="*", help="mutant ids")
     ap.add_argument("--keep", help="work in this folder and keep it (default: a temporary one)")
     a = ap.parse_args(argv)
