@@ -125,7 +125,7 @@ def test_peak_gain_sweep_grid_edges():
     grid = np.concatenate([np.linspace(1.0, 2.0, 4096), [0.0], np.linspace(3.0, 4.0, 10)])
     assert peak_gain_sweep(*lp, grid) == (pytest.approx(3.0, rel=1e-15), 0.0)
     for bad in ([], [1.0, np.nan], [np.inf]):
-        with pytest.raises(ValueError, match="non-empty array of finite"):
+        with pytest.raises(ValueError, match=r"^omegas must be a non-empty array of finite frequencies$"):
             peak_gain_sweep(*lp, bad)
 
 

@@ -162,7 +162,7 @@ def test_loop_refresh_sets_are_exactly_the_already_stepped_sources(tmp_path, fmu
 
 def test_plan_records_instance_by_instance_with_units(tmp_path, fmus):
     plan = _plan(tmp_path, loop_yaml(fmus, "jacobi"))
-    assert (plan.scenario, plan.case, plan.sweep_value) == ("loop", "default", None)
+    assert (plan.scenario, plan.case, plan.label, plan.sweep_value) == ("loop", "default", "default", None)
     assert plan.record_names == ("road.q_front", "ctrl.u[1]", "ctrl.u_cmd[1]", "car.x[1]",
                                  "car.x[2]", "car.x[3]", "car.x[4]", "car.body_acc")
     assert plan.record_units == ("m", "N", "N", "", "", "", "", "m/s2")
@@ -203,6 +203,29 @@ def test_algebraic_loop_is_named(tmp_path, fmus):
     assert str(ei.value).endswith(
         "s.yaml: connections[0]: algebraic loop: a cycle of direct-feedthrough dependencies cannot be "
         "ordered: a.u[1] -> b.y[1], b.u[1] -> a.y[1] (each output depends directly on the input "
+        "that precedes it in the loop)")
+    # a cycle reached from outside it (a depends on b, which is in the loop b <-> c): only the
+    # loop is named
+    text = f"""\
+        name: cycle2
+        instances:
+          a: {{fmu: {fmus['Controller']}}}
+          b: {{fmu: {fmus['Controller']}}}
+          c: {{fmu: {fmus['Controller']}}}
+          d: {{fmu: {fmus['Controller']}}}
+        connections:
+          - a.u[1] -> d.y[1]
+          - b.u[1] -> a.y[1]
+          - c.u[1] -> b.y[1]
+          - b.u[2] -> c.y[1]
+        experiment: {_experiment("jacobi")}
+        record: ["a.u[1]"]
+        """
+    with pytest.raises(ScenarioError) as ei:
+        _plan(tmp_path, text)
+    assert str(ei.value).endswith(
+        "s.yaml: connections[2]: algebraic loop: a cycle of direct-feedthrough dependencies cannot be "
+        "ordered: c.u[1] -> b.y[1], b.u[2] -> c.y[1] (each output depends directly on the input "
         "that precedes it in the loop)")
 
 
