@@ -17,10 +17,13 @@
 #               per FMU, default 600: ~50 min); `make test` runs a 12 s bounded run of each
 #   make fuzz-scenarios  a long Hypothesis run of the scenario-loader fuzzer (FUZZ_EXAMPLES,
 #               default 5000, about 10 min; docs/scenario-fuzzing.md)
+#   make mutation  mutation testing, long, not part of `make test` (docs/mutation.md): hand-written
+#               mutants (certificate weakenings, C framework/blocks) and mutmut on orchestrator/ and
+#               synthesis/, one process at nice 19
 PYTHON ?= python
 DEPS_STAMP := build/.deps-installed
 
-.PHONY: deps fmus blocks gains test clean reproduce update-references bench fuzz-fmus fuzz-scenarios
+.PHONY: deps fmus blocks gains test clean reproduce update-references bench fuzz-fmus fuzz-scenarios mutation
 
 deps: $(DEPS_STAMP)
 
@@ -69,3 +72,16 @@ FUZZ_EXAMPLES ?= 5000
 fuzz-scenarios: blocks
 	SCENARIO_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PYTHON) -m pytest -q tests/test_scenario_fuzz.py \
 	    --hypothesis-show-statistics
+
+# Mutation testing (docs/mutation.md): first the hand-written one-line mutants (certificate
+# weakenings and C mutants, each applied to a copy of the repository, the block rebuilt, its tests
+# run), then mutmut ([tool.mutmut] in pyproject.toml). Installs the "mutation" extra once.
+MUTATION_STAMP := build/.mutation-deps-installed
+
+$(MUTATION_STAMP): pyproject.toml
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check -e ".[test,mutation]"
+	@mkdir -p build && touch $@
+
+mutation: fmus $(MUTATION_STAMP)
+	-$(PYTHON) tests/mutation/run_mutants.py --set all
+	$(PYTHON) tests/mutation/run_mutmut.py

@@ -1,4 +1,6 @@
-"""synthesis.certificate: H-infinity norm vs analytic cases and a dense sweep; broken designs.
+"""synthesis.certificate: H-infinity norm vs analytic cases and a dense sweep.
+
+(Designs the certificate must reject: tests/test_certificate_checks.py.)
 
 Analytic references: first-order lowpass k/(tau s + 1) peaks at DC with k; a second-order
 system wn^2/(s^2 + 2 zeta wn s + wn^2) peaks at 1/(2 zeta sqrt(1 - zeta^2)) at
@@ -9,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synthesis import seed000
 from synthesis.certificate import (Certificate, CertificateError, hinf_norm, is_hurwitz,
                                    min_eig_margin, peak_gain_sweep)
 from synthesis.plant import half_car
@@ -94,72 +95,59 @@ def test_is_hurwitz_and_min_eig_margin():
     assert not ok and mr == pytest.approx(0.0, abs=1e-12)
     assert min_eig_margin(np.diag([-2.0, -0.5])) == pytest.approx(-0.5)
     assert min_eig_margin([[0.0, 2.0], [0.0, 0.0]]) == pytest.approx(1.0)   # symmetric part
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="M must be square"):
         min_eig_margin(np.zeros((2, 3)))
+    # the largest eigenvalue, not the second (3x3: they differ)
+    assert min_eig_margin(np.diag([-3.0, -2.0, -1.0])) == pytest.approx(-1.0)
+    # a required margin: every real part below -margin
+    assert is_hurwitz(np.diag([-1.0, -0.3]), margin=0.2)[0]
+    assert not is_hurwitz(np.diag([-1.0, -0.3]), margin=0.5)[0]
+    with pytest.raises(ValueError, match="A must be a 2-D array"):
+        is_hurwitz(np.zeros((2, 2, 2)))
+    with pytest.raises(ValueError, match="M must be a 2-D array"):
+        min_eig_margin(np.zeros((2, 2, 2)))
+
+
+def test_triangular_system_norm():
+    # A upper triangular (scipy's balancing could permute it; the scaling must stay a similarity):
+    # G = 1 / ((s + 1)(s + 2)) peaks at DC with 1/2
+    pk, w = hinf_norm([[-1.0, 1.0], [0.0, -2.0]], [[0.0], [1.0]], [[1.0, 0.0]], None)
+    assert pk == pytest.approx(0.5, rel=1e-9) and w == 0.0
+    pk, _ = hinf_norm([[-1.0, 0.0], [1.0, -2.0]], [[1.0], [0.0]], [[0.0, 1.0]], None)
+    assert pk == pytest.approx(0.5, rel=1e-9)
+
+
+def test_peak_gain_sweep_grid_edges():
+    lp = ([[-1.0]], [[1.0]], [[3.0]], [[0.0]])          # 3 / (s + 1): peak 3 at DC
+    assert peak_gain_sweep(*lp, [0.0, 1.0, 10.0]) == (pytest.approx(3.0, rel=1e-15), 0.0)
+    assert peak_gain_sweep(*lp, [1.0]) == (pytest.approx(3.0 / np.sqrt(2.0), rel=1e-15), 1.0)
+    # the peak on the first point of the second chunk of 4096 frequencies
+    grid = np.concatenate([np.linspace(1.0, 2.0, 4096), [0.0], np.linspace(3.0, 4.0, 10)])
+    assert peak_gain_sweep(*lp, grid) == (pytest.approx(3.0, rel=1e-15), 0.0)
+    for bad in ([], [1.0, np.nan], [np.inf]):
+        with pytest.raises(ValueError, match=r"^omegas must be a non-empty array of finite frequencies$"):
+            peak_gain_sweep(*lp, bad)
 
 
 def test_certificate_record_and_error_names_checks():
     c = Certificate("demo")
-    c.add("a", True, "fine", x=np.float64(1.0))
-    c.add("b", False, "broken", y=np.array([1, 2]))
-    assert not c.passed and [n for n, _ in c.failed()] == ["b"]
-    with pytest.raises(CertificateError, match="b") as ei:
+    assert c.add("a", True, "fine", x=np.float64(1.0)) is True
+    assert c.add("b", False, "broken", y=np.array([1, 2])) is False
+    assert c.add("c", 0) is False
+    # the record: passed, detail (default ""), the figures as plain Python numbers and lists
+    assert c.checks["a"] == {"passed": True, "detail": "fine", "x": 1.0}
+    assert type(c.checks["a"]["x"]) is float and c.checks["b"]["y"] == [1, 2]
+    assert c.checks["c"] == {"passed": False, "detail": ""}
+    assert not c.passed and [n for n, _ in c.failed()] == ["b", "c"]
+    with pytest.raises(CertificateError) as ei:
         c.raise_if_failed()
-    assert ei.value.failed[0][0] == "b"
-    with pytest.raises(CertificateError, match="no_checks"):
+    assert str(ei.value) == ("design 'demo' failed certificate check(s): b, c\n"
+                             "  b: broken\n"
+                             "  c:")
+    assert ei.value.design == "demo" and [n for n, _ in ei.value.failed] == ["b", "c"]
+    with pytest.raises(CertificateError) as ei:
         Certificate("empty").raise_if_failed()
-
-
-# ----------------------------------------------------------------------------- broken designs
-
-@pytest.fixture(scope="module")
-def mingamma():
-    return seed000.min_gamma("CLARABEL", w_max=1e-3)
-
-
-@pytest.fixture(scope="module")
-def bump():
-    plant = half_car()
-    dq = seed000.bump_inputs()
-    return plant, dq, seed000.simulate_sweep(plant, np.zeros((2, 8)), dq)
-
-
-def test_min_gamma_design_is_rejected_by_force_check(mingamma, bump):
-    plant, dq, passive = bump
-    with pytest.raises(CertificateError) as ei:
-        seed000.certify("mingamma", plant, mingamma, mingamma["gamma"], dq=dq, passive=passive)
-    names = [n for n, _ in ei.value.failed]
-    assert "sim_bump_force" in names
-    # its LMI and gain checks pass: the failure is the simulated force, nothing else
-    assert not any(n.startswith(("lmi_", "hinf_", "closed_loop")) for n in names)
-
-
-def test_understated_gamma_is_rejected(mingamma, bump):
-    plant, dq, passive = bump
-    with pytest.raises(CertificateError) as ei:
-        seed000.certify("liar", plant, mingamma, 0.9 * mingamma["gamma"], dq=dq, passive=passive,
-                        claimed_guarantees=False)
-    names = [n for n, _ in ei.value.failed]
-    assert "hinf_hamiltonian_le_gamma" in names and "hinf_sweep_le_gamma" in names
-    assert "lmi_solver_form_margin" in names
-
-
-def test_tampered_gain_is_rejected(mingamma, bump):
-    plant, dq, passive = bump
-    K = mingamma["K"].copy()
-    K[0, 0] += 1e5          # front: -100 kN/m added travel stiffness, net negative: unstable
-    bad = dict(mingamma, K=K)
-    with pytest.raises(CertificateError) as ei:
-        seed000.certify("flipped", plant, bad, mingamma["gamma"], dq=dq, passive=passive,
-                        claimed_guarantees=False)
-    names = [n for n, _ in ei.value.failed]
-    assert "K_equals_NQinv" in names and "closed_loop_hurwitz" in names
-    assert "hinf_hamiltonian_le_gamma" in names
-
-
-def test_non_optimal_solver_status_is_rejected(mingamma, bump):
-    plant, dq, passive = bump
-    bad = dict(mingamma, solver=dict(mingamma["solver"], status="optimal_inaccurate"))
-    with pytest.raises(CertificateError, match="solver_status"):
-        seed000.certify("inaccurate", plant, bad, mingamma["gamma"], dq=dq, passive=passive,
-                        claimed_guarantees=False)
+    assert str(ei.value) == ("design 'empty' failed certificate check(s): no_checks\n"
+                             "  no_checks: no check was run")
+    assert ei.value.design == "empty"
+    assert CertificateError("x", [("k", {})]).args[0] == "design 'x' failed certificate check(s): k\n  k:"
