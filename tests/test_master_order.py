@@ -165,7 +165,8 @@ def test_plan_records_instance_by_instance_with_units(tmp_path, fmus):
     assert (plan.scenario, plan.case, plan.label, plan.sweep_value) == ("loop", "default", "default", None)
     assert plan.record_names == ("road.q_front", "ctrl.u[1]", "ctrl.u_cmd[1]", "car.x[1]",
                                  "car.x[2]", "car.x[3]", "car.x[4]", "car.body_acc")
-    assert plan.record_units == ("m", "N", "N", "", "", "", "", "m/s2")
+    # QuarterCar.x declares its units per element (models/QuarterCar/model.yaml)
+    assert plan.record_units == ("m", "N", "N", "m", "m/s", "m", "m/s", "m/s2")
     # one get per instance into consecutive slots of the record row
     names = [i.name for i in plan.instances]
     assert [(names[g.instance], g.offset, len(g.vrs)) for g in plan.record] == [
