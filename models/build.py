@@ -248,6 +248,25 @@ def load_gains(path) -> dict:
     return dict(data["parameters"])
 
 
+def design_resources(path) -> dict:
+    """``{"design.json": bytes}`` for a controller variant built from a gains file, or ``{}``.
+
+    The same record ``synthesis.gains.build_controller_fmu`` puts in the FMU
+    (``{"design", "plant", "spec"}``), so that the orchestrator's design check
+    (``orchestrator/designcheck.py``) knows the plant of an FMU built with ``--designs``
+    (FMI 2.0 or 3.0) as it knows that of one the synthesis built. A gains file without a
+    ``"plant"`` record (written by hand) gives no resource.
+    """
+    p = Path(path)
+    data = json.loads(p.read_text())          # load_gains has read it already: valid JSON
+    if not isinstance(data.get("plant"), dict):
+        return {}
+    spec = data.get("spec")
+    record = {"design": data.get("design", p.stem), "plant": data["plant"],
+              "spec": spec.get("file") if isinstance(spec, dict) else None}
+    return {"design.json": (json.dumps(record, indent=2) + "\n").encode()}
+
+
 def parse_set(items) -> dict:
     """Parse ``--set NAME=VALUE`` items into ``{NAME: "VALUE"}``."""
     out = {}
@@ -521,11 +540,12 @@ def main(argv=None) -> int:
                 gains = load_gains(f)
                 if decl is not None:
                     apply_overrides(decl, gains, origin=str(f))   # errors name the file
-                jobs.append((blocks[0], f"{blocks[0]}_{f.stem}", {**gains, **overrides}))
-        for block, identifier, start in jobs:
+                jobs.append((blocks[0], f"{blocks[0]}_{f.stem}", {**gains, **overrides},
+                             design_resources(f)))
+        for block, identifier, start, *res in jobs:
             fmu = build_fmu(block, out_dir=args.out, identifier=identifier,
                             start_overrides=start, force=args.force,
-                            fmi_version=args.fmi_version)
+                            fmi_version=args.fmi_version, resources=res[0] if res else None)
             try:
                 shown = fmu.relative_to(Path.cwd())
             except ValueError:

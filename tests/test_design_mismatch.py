@@ -141,6 +141,35 @@ def test_swapped_controller_fmu_carries_its_design(tmp_path, capsys):
     assert "with 1400 kg" in err
 
 
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_controller_built_with_designs_carries_its_design(tmp_path, capsys, fmi_version):
+    """``models.build Controller --designs DIR`` (how `make fmus` builds fmus/fmi3/Controller_*)
+    records the gains file's plant in the FMU, so a swapped-in FMI 2.0 or 3.0 variant is
+    checked against the body like the synthesis's own FMU."""
+    from models import build
+    gdir = tmp_path / "g"
+    gdir.mkdir()
+    (gdir / "seed000_hinf.json").write_text(GAINS.read_text())
+    out = tmp_path / f"fmi{fmi_version}"
+    assert build.main(["Controller", "--designs", str(gdir), "--out", str(out),
+                       "--fmi-version", str(fmi_version)]) == 0
+    fmu = out / "Controller_seed000_hinf.fmu"
+    capsys.readouterr()
+    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\nparameters:\n  body: {{m_s: 1400}}\n"
+                  "cases:\n  active:\n    parameters: {ctrl: {gains: null}}\n"
+                  f"    instances: {{ctrl: {{fmu: {fmu}}}}}\n")
+    rc, err, _ = _validate(capsys, f)
+    assert rc == 2 and err.startswith("2 problems found"), err
+    assert "s.yaml: cases.active.instances.ctrl.fmu" in err
+    assert "was designed for body.m_s = 690 kg" in err and "with 1400 kg" in err
+    # the same car as the design's: quiet
+    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\n"
+                  "cases:\n  active:\n    parameters: {ctrl: {gains: null}}\n"
+                  f"    instances: {{ctrl: {{fmu: {fmu}}}}}\n", name="ok.yaml")
+    rc, err, _ = _validate(capsys, f)
+    assert rc == 0, err
+
+
 def _metrics(tmp_path, scen):
     out = tmp_path / "res"
     rc = cli.main(["run", str(scen), "--out", str(out), "-q", "--no-plots", "--jobs", "1"])
