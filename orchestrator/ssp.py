@@ -133,6 +133,12 @@ def describe(scenario, case=None, sweep_value=None) -> SystemDescription:
     from .plan import case_plan, model_info, resolve, validate
 
     scen, plans = validate(scenario)
+    # the gains against the body they drive, as `validate` checks them (an SSP of a
+    # mismatched design would carry the trap to another tool)
+    from .designcheck import problems as design_problems
+    mismatched = design_problems(scen, plans)
+    if mismatched:
+        raise ScenarioError(mismatched)
     f = str(scen.path)
     plan = case_plan(scen, plans, case)
     case = plan.case

@@ -22,6 +22,16 @@ RECORD = ["body.x", "body.z_s_ddot", "body.phi_ddot", "body.travel_front", "body
           "motor_front.F_v"]
 
 
+def halfcar_plant_record() -> dict:
+    """The ``"plant"`` record of a gains file designed for the default HalfCar: every Real
+    parameter's start value from ``models/HalfCar/model.yaml`` (the design check of
+    ``orchestrator/designcheck.py`` compares it with the body the gains drive)."""
+    from models.declarations import load
+    decl = load("HalfCar")
+    return {"model": "HalfCar", "parameters": {v.name: v.start for v in decl.variables
+                                               if v.causality == "parameter" and v.type == "Real"}}
+
+
 def halfcar_scenario(tmp: Path, fmu_path, stop=0.6, step=1.0e-4, name="interop") -> Path:
     """Write the seed 000 half car (road, two hub motors, body, controller) into ``tmp``.
 
@@ -35,7 +45,8 @@ def halfcar_scenario(tmp: Path, fmu_path, stop=0.6, step=1.0e-4, name="interop")
         The scenario file.
     """
     tmp = Path(tmp)
-    (tmp / "gains.json").write_text(json.dumps({"design": "interop test", "parameters": GAINS}))
+    (tmp / "gains.json").write_text(json.dumps({"design": "interop test", "parameters": GAINS,
+                                                "plant": halfcar_plant_record()}))
     f = {b: fmu_path(b) for b in ("Road", "HubMotor", "HalfCar", "Controller")}
     text = textwrap.dedent(f"""\
         name: {name}

@@ -241,3 +241,19 @@ def test_unwritable_output_exit_2_no_traceback(exported, tmp_path):
     r = cli("export-ssp", scen, "--case", "active", "-o", f / "sub" / "x.ssp")
     assert r.returncode == 2 and "is a file, not a folder" in r.stderr and str(f) in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_design_mismatch_refused_like_validate(tmp_path):
+    """bump40 on a 1400 kg body runs 690 kg designs: `export-ssp` refuses it as `validate` does
+    (exit 2, the same report), and writes nothing."""
+    scen = tmp_path / "heavy.yaml"
+    scen.write_text(f"extends: {ROOT / 'scenarios' / 'bump40.yaml'}\n"
+                    "parameters:\n  body: {m_s: 1400}\n")
+    v = cli("validate", scen)
+    out = tmp_path / "heavy.ssp"
+    e = cli("export-ssp", scen, "--case", "active", "-o", out)
+    assert v.returncode == 2 and e.returncode == 2, e.stderr
+    assert e.stderr == v.stderr
+    assert "was designed for body.m_s = 690 kg" in e.stderr and "with 1400 kg" in e.stderr
+    assert "Traceback" not in e.stderr
+    assert not out.exists() and not list(tmp_path.glob(".*.tmp"))
