@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import zipfile
 from pathlib import Path
 
@@ -88,8 +89,86 @@ def _read_plant(path: Path):
     return {"design": data.get("design", path.stem), "model": rec["model"],
             "parameters": rec["parameters"],
             "units": rec["units"] if isinstance(rec.get("units"), dict) else {},
+            "measurements": ([str(m) for m in rec["measurements"]]
+                             if isinstance(rec.get("measurements"), list) else None),
+            "kcols": _kcols(data.get("parameters")),
             "spec": data.get("spec") if isinstance(data.get("spec"), str)
             else (data.get("spec") or {}).get("file")}, None
+
+
+_K = re.compile(r"K\[(\d+),(\d+)\]$")
+
+
+def _kcols(params):
+    """How many measurements a gain uses: the last column ``j`` with a nonzero ``K[i,j]`` of
+    ``{name: value}`` (a gains file's ``"parameters"``, or a controller FMU's start values);
+    None when nothing names a gain."""
+    if not isinstance(params, dict):
+        return None
+    cols = [int(m.group(2)) for k, v in params.items() if (m := _K.match(str(k)))
+            and isinstance(v, (int, float)) and not isinstance(v, bool) and v != 0]
+    named = any(_K.match(str(k)) for k in params)
+    return (max(cols) if cols else 0) if named else None
+
+
+def _elements(info, variable: str) -> list:
+    """Scalar names of ``variable`` (itself, or the elements of an array base name)."""
+    if variable in info.vars:
+        return [variable]
+    return list(info.elements(variable) or ())
+
+
+def _wiring(scen, plan, idx, ctrl: str, body: str, rec) -> list:
+    """The controller's measurements as the design assumed them, against the connections.
+
+    A static output feedback design records which body outputs it measures, in order
+    (``"measurements": ["x[1]", "x[2]", "x[4]"]``: ``y[1] = x[1]``, ``y[2] = x[2]``,
+    ``y[3] = x[4]``); a state feedback design measures the full state (``y[i] = x[i]`` for
+    every element of the body's ``x``). Each ``ctrl.y[i]`` the design uses must be driven by
+    that body output; anything else (another output, another instance, unconnected) is a
+    difference ``{"parameter": "ctrl.y[i]", "design": "body.x[4]", "run": "body.x[3]" or None,
+    "unit": None, "where": ..., "wiring": True}``.
+    """
+    from .plan import model_info
+    cinfo = model_info(plan.instances[idx[ctrl]].fmu)
+    binfo = model_info(plan.instances[idx[body]].fmu)
+    ys = _elements(cinfo, "y")
+    ncols = rec.get("kcols")
+    if ncols is None:               # a controller FMU built by the synthesis: its start values
+        starts = {}
+        for n, v in cinfo.vars.items():
+            try:
+                starts[n] = float(v.start)
+            except (TypeError, ValueError):
+                pass
+        ncols = _kcols(starts) or 0
+    meas = rec["measurements"]
+    # output feedback: the recorded measurements; state feedback (the gain has a column per
+    # state, more than the plant's measurements): the body's state x in order
+    expected = meas if meas and ncols <= len(meas) else _elements(binfo, "x")
+    expected = expected[:ncols]
+    if not ys or not expected:
+        return []                   # not the project's Controller / body, or a zero gain
+    driven = {}                     # ctrl.y[i] -> (source "inst.var", scenario key path)
+    for c in scen.connections:
+        if c.dst.instance != ctrl or c.src.instance not in idx:
+            continue
+        dn = _elements(cinfo, c.dst.variable)
+        sinfo = model_info(plan.instances[idx[c.src.instance]].fmu)
+        sn = _elements(sinfo, c.src.variable)
+        if len(sn) != len(dn):
+            continue                # reported by the loader
+        for a, b in zip(sn, dn):
+            driven[b] = (f"{c.src.instance}.{a}", f"{scen.origin(c.path)}: {c.path}")
+    out = []
+    for i, m in enumerate(expected):
+        y = f"y[{i + 1}]"
+        want = f"{body}.{m}"
+        got, where = driven.get(y, (None, "no connection"))
+        if got != want:
+            out.append({"parameter": f"{ctrl}.{y}", "design": want, "run": got, "unit": None,
+                        "where": where, "wiring": True})
+    return out
 
 
 def _wired(scen, ctrl: str) -> list:
@@ -197,6 +276,7 @@ def _analyse(scen, plans) -> dict:
                 elif not _equal(dv, run):
                     d.update(run=run, where=where)
                     entry["differences"].append(d)
+            entry["differences"] += _wiring(scen, plan, idx, ctrl, body, rec)
         out[plan.case] = entries
     return out
 
@@ -234,7 +314,12 @@ def problems(scen, plans) -> list:
             for d in e["differences"]:
                 if _allowed(scen, d["parameter"]):
                     continue
-                if d["run"] is None:
+                if d.get("wiring"):
+                    src = (f"'{d['parameter']}' is driven by '{d['run']}' ({d['where']})"
+                           if d["run"] is not None else f"'{d['parameter']}' is not connected")
+                    msg = (f"measures '{d['design']}' as {d['parameter'].split('.', 1)[1]} "
+                           f"(the design's measurements), but {src}")
+                elif d["run"] is None:
                     msg = f"was designed for {e['plant']} {d['parameter'].split('.', 1)[1]} = " \
                           f"{_fmt(d['design'], d['unit'])}, but {d['where']}"
                 elif "swept" in d:

@@ -201,3 +201,91 @@ def test_sweep_metrics_record_the_declared_study(tmp_path):
     assert all("swept" in x for x in d["differences"])
     assert d["allowed"]["allow"] == ["body.m_s", "body.I_s", "body.k_sf", "body.k_sr"]
     assert "Monte-Carlo" in d["allowed"]["reason"]
+
+
+# ----------------------------------------------------------------------------- measurements
+# A design also assumes what the controller measures: seed 001's output feedback designs
+# y = [x[1], x[2], x[4]] of the quarter car (their "plant.measurements"), the state feedback
+# designs y[i] = x[i]. The expected wiring here is typed from the papers, not taken from the check.
+
+QC_WIRING = ("connections:\n"
+             "  - road.q_front -> body.z_r\n  - road.dq_front -> body.dz_r\n"
+             "  - {y1} -> ctrl.y[1]\n  - {y2} -> ctrl.y[2]\n  - {y3} -> ctrl.y[3]\n"
+             "  - ctrl.u[1] -> body.u\n")
+
+
+def _qc(tmp_path, y1="body.x[1]", y2="body.x[2]", y3="body.x[4]", extra="", name="w.yaml"):
+    base = (SC / "base" / "quartercar.yaml").read_text()
+    assert "body.x[4] -> ctrl.y[3]" in base and "road.q_front -> body.z_r" in base
+    return _scenario(tmp_path, f"extends: {SC / 'seed001_bump.yaml'}\n"
+                     + QC_WIRING.format(y1=y1, y2=y2, y3=y3) + extra, name)
+
+
+def test_output_feedback_wired_as_designed_is_quiet(tmp_path, capsys):
+    rc, err, _ = _validate(capsys, _qc(tmp_path))
+    assert rc == 0, err
+
+
+def test_output_feedback_measuring_another_state_is_reported(tmp_path, capsys):
+    # x[3] (tyre deflection) into y[3] where the SOF designs measure x[4] (dz_u)
+    rc, err, _ = _validate(capsys, _qc(tmp_path, y3="body.x[3]"))
+    assert rc == 2, err
+    lines = [ln for ln in err.splitlines() if "measures 'body.x[4]' as y[3]" in ln]
+    # the base's two designed cases: full_sof and ff_sof (gains/seed001_*_sof.json)
+    cases = sorted(ln.split("case '")[1].split("'")[0] for ln in lines)
+    assert cases == ["ff_sof", "full_sof"], err
+    for ln in lines:
+        assert "'ctrl.y[3]' is driven by 'body.x[3]'" in ln and "w.yaml: connections[4]" in ln
+        assert "design_mismatch" in ln
+
+
+def test_unconnected_measurement_is_reported(tmp_path, capsys):
+    f = _scenario(tmp_path, f"extends: {SC / 'seed001_bump.yaml'}\nconnections:\n"
+                  "  - road.q_front -> body.z_r\n  - road.dq_front -> body.dz_r\n"
+                  "  - body.x[1] -> ctrl.y[1]\n  - body.x[2] -> ctrl.y[2]\n"
+                  "  - ctrl.u[1] -> body.u\n")
+    rc, err, _ = _validate(capsys, f)
+    assert rc == 2, err
+    assert err.count("measures 'body.x[4]' as y[3] (the design's measurements), but "
+                     "'ctrl.y[3]' is not connected") == 2, err
+
+
+def test_state_feedback_needs_the_state_in_order(tmp_path, capsys):
+    # bump40's half-car designs are state feedback on x[1..8]: swap two of them
+    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\nconnections:\n"
+                  "  - road.q_front -> body.q_front\n  - road.q_rear -> body.q_rear\n"
+                  "  - road.dq_front -> body.dq_front\n  - road.dq_rear -> body.dq_rear\n"
+                  "  - motor_front.F_v -> body.F_motor_front\n"
+                  "  - motor_rear.F_v -> body.F_motor_rear\n"
+                  + "".join(f"  - body.x[{j}] -> ctrl.y[{i}]\n"
+                            for i, j in zip(range(1, 9), (2, 1, 3, 4, 5, 6, 7, 8)))
+                  + "  - ctrl.u[1] -> body.F_act_front\n  - ctrl.u[2] -> body.F_act_rear\n")
+    rc, err, _ = _validate(capsys, f)
+    assert rc == 2, err
+    for y, want, got in (("y[1]", "x[1]", "x[2]"), ("y[2]", "x[2]", "x[1]")):
+        assert err.count(f"measures 'body.{want}' as {y} (the design's measurements), but "
+                         f"'ctrl.{y}' is driven by 'body.{got}'") == 2, err   # active, hinf
+    assert "as y[3]" not in err
+
+
+def test_declared_sensor_study_allows_only_the_listed_input(tmp_path, capsys):
+    extra = "design_mismatch:\n  reason: sensor fault study\n  allow: [\"ctrl.y[3]\"]\n"
+    rc, err, _ = _validate(capsys, _qc(tmp_path, y3="body.x[3]", extra=extra))
+    assert rc == 0, err
+    rc, err, _ = _validate(capsys, _qc(tmp_path, y2="body.x[3]", y3="body.x[3]", extra=extra,
+                                       name="w2.yaml"))
+    assert rc == 2 and "as y[2]" in err and "as y[3]" not in err, err
+
+
+def test_metrics_record_the_allowed_wiring_difference(tmp_path):
+    extra = ("experiment: {stop: 0.01}\n"
+             "design_mismatch:\n  reason: sensor fault study\n  allow: [\"ctrl.y[3]\"]\n")
+    m = _metrics(tmp_path, _qc(tmp_path, y3="body.x[3]", extra=extra))
+    d = m["cases"]["full_sof"]["design"]
+    assert d["design"] == "seed001_full_sof"
+    (diff,) = d["differences"]
+    assert diff["where"].endswith("w.yaml: connections[4]"), diff
+    assert {k: v for k, v in diff.items() if k != "where"} == {
+        "parameter": "ctrl.y[3]", "design": "body.x[4]", "run": "body.x[3]", "unit": None,
+        "wiring": True}
+    assert d["allowed"] == {"reason": "sensor fault study", "allow": ["ctrl.y[3]"]}
