@@ -403,7 +403,7 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
             return None
         m, series = entry
         if timeseries:
-            R.atomic_write(point_csv(k), R.csv_text(series[0], allp[k].record_names, series[1]))
+            R.atomic_write(point_csv(k), series[2])     # formatted by the worker
         folder.record(k, m)
         return m                          # the series is on disk: not kept in memory
 
@@ -411,7 +411,7 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
                     keep_series=timeseries or sw is None, decimate=dec if sw else 1,
                     desc=scen.name, loop=loop, dask=dask, limits=scen.limits,
                     record_every=record_every, fail_fast=fail_fast, on_result=on_result,
-                    resumed=len(folder.done))
+                    resumed=len(folder.done), series_csv=timeseries or sw is None)
     entries = [folder.done.get(k) for k in range(n)]
     for j, k in enumerate(todo):
         entries[k] = runs[j]
@@ -425,10 +425,10 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
         if plots:           # first: a renderer draws it while the CSVs are written
             plotter.submit("time_histories_figure", stage / "time_histories.png",
                            [(p.label, t, p.record_names, p.record_units, v)
-                            for p, (m, (t, v)) in ran], [str(r) for r in scen.plot_time],
+                            for p, (m, (t, v, _)) in ran], [str(r) for r in scen.plot_time],
                            [R.violations(m) for p, (m, _) in ran])
-        for p, (m, (t, v)) in ran:
-            R.atomic_write(stage / f"{p.case}.csv", R.csv_text(t, p.record_names, v))
+        for p, (m, (t, v, text)) in ran:
+            R.atomic_write(stage / f"{p.case}.csv", text)     # formatted by the worker
             files += 1
         R.write_json(stage / "metrics.json", meta)
         files += 1

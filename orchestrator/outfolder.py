@@ -374,10 +374,11 @@ class OutputFolder:
         """Checkpoint a finished run (after its files are in :attr:`dir`)."""
         if self._journal is None:
             return
-        self._journal.write(json.dumps({"i": int(index), "metrics": metrics},
-                                       allow_nan=True) + "\n")
-        self._journal.flush()
-        self.recorded += 1
+        line = json.dumps({"i": int(index), "metrics": metrics}, allow_nan=True) + "\n"
+        with deferred():        # the journal line and the count agree, whenever Ctrl-C comes
+            self._journal.write(line)
+            self._journal.flush()
+            self.recorded += 1
 
     def commit(self) -> None:
         """Put the staging folder in the results folder's place (atomically where possible)."""

@@ -40,7 +40,7 @@ from multiprocessing.connection import Pipe, wait
 from .errors import RunFailure, SimulationError
 from .interrupt import deferred
 from .master import _unzip, default_loop, run
-from .results import metrics
+from .results import csv_text, metrics
 
 #: Seconds to wait for a Dask scheduler before giving up.
 DASK_CONNECT_TIMEOUT = 10.0
@@ -57,14 +57,17 @@ def _one(args):
     i, plan, keep_series, decimate, loop = args[:5]
     limits = args[5] if len(args) > 5 else ()     # validity limits (orchestrator/limits.py)
     record_every = args[6] if len(args) > 6 else 1
+    series_csv = args[7] if len(args) > 7 else False
     try:
         res = run(plan, loop=loop, record_every=record_every)
     except SimulationError as e:
         return i, None, None, RunFailure.of(e), _rss()
     m = metrics(res.names, res.units, res.values, time=res.time, limits=limits)
     series = None
-    if keep_series:
+    if keep_series or series_csv:
         series = (res.time[::decimate].copy(), res.values[::decimate].copy())
+        if series_csv:      # the CSV text formatted here, in parallel with the other runs
+            series += (csv_text(series[0], plan.record_names, series[1]),)
     return i, m, series, None, _rss()
 
 
@@ -90,7 +93,7 @@ def _dask_client(dask):
 
 def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, desc="runs",
              loop=None, dask=None, stats=None, limits=(), record_every=1, fail_fast=True,
-             on_result=None, resumed=0):
+             on_result=None, resumed=0, series_csv=False):
     """Run every plan and compute its metrics.
 
     Parameters
@@ -130,6 +133,12 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
         series dropped once written).
     resumed : int, optional
         Runs done before (from a checkpoint): the progress bar starts there.
+    series_csv : bool, optional
+        Also format each run's (decimated) series as the text of its time-series CSV
+        (:func:`orchestrator.results.csv_text`) in the worker that ran it, so that the
+        formatting (about 0.6 us per value, the larger part of writing a run's results) is
+        spread over the workers instead of done by this process alone; the series is then
+        ``(time, values, text)``.
 
     Returns
     -------
@@ -153,7 +162,7 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
             _unzip(f)
     jobs = (os.cpu_count() or 1) if jobs is None else max(1, int(jobs))
     lim = tuple(x if isinstance(x, dict) else x.as_dict() for x in limits)
-    tasks = [(i, p, keep_series, decimate, loop, lim, int(record_every))
+    tasks = [(i, p, keep_series, decimate, loop, lim, int(record_every), bool(series_csv))
              for i, p in enumerate(plans)]
     out = [None] * len(plans)
     rss: dict = {}
