@@ -371,3 +371,27 @@ def test_ctrl_c_stops_a_long_compiled_run_at_once(tmp_path, fmus):
     # the FMUs were freed and the flag cleared: the next run is a normal one
     _, short = validate(write(tmp_path, "short.yaml", halfcar_yaml(fmus, "", EXPERIMENT)))
     assert master.run(short[0], loop="c").values.shape == (3001, 3)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_worker_formatted_csv_is_savetxt_of_the_series(tmp_path, fmus, jobs):
+    """``series_csv``: the text a worker formats for the time-series CSV is numpy.savetxt's
+    of the series it returns (header ``time,<record names>``), decimated, failures included."""
+    import io
+
+    import numpy as np
+    scen, plans = validate(write(tmp_path, "s.yaml", _sweep_yaml(fmus)))
+    (plan,) = plans
+    allp = sweep_plans(scen, plan)
+    out = run_many(allp, jobs=jobs, progress=False, fail_fast=False, decimate=7,
+                   series_csv=True)
+    for k, (p, e) in enumerate(zip(allp, out)):
+        if k in FAILING:
+            assert isinstance(e, RunFailure)
+            continue
+        _, (t, v, text) = e
+        assert len(t) == (3000 // 7) + 1        # 0.3 s at 1e-4 s, every 7th point
+        buf = io.StringIO()
+        buf.write(",".join(["time", *p.record_names]) + "\n")
+        np.savetxt(buf, np.column_stack([t, v]), delimiter=",", fmt="%.17g")
+        assert text == buf.getvalue()
