@@ -120,6 +120,9 @@ def check_parameters(scen, plans) -> list:
         Empty when every FMU accepted its parameters and initialized.
     """
     found: dict = {}          # (path, message with {cases}) -> cases, in order of discovery
+    # an instance probed with the same FMU, parameters and interval in an earlier case (bump40:
+    # the road, motors and body of every case) gives the same answer: it is asked once
+    memo: dict = {}           # probe key -> the found keys its probe added
     for plan in plans:
         for k, spec in enumerate(plan.instances):
             names = {v.vr: v.name for v in model_info(spec.fmu).vars.values()
@@ -128,6 +131,17 @@ def check_parameters(scen, plans) -> list:
             for kind, (vrs, vals) in (("real", plan.real_params[k]), ("int", plan.int_params[k]),
                                       ("bool", plan.bool_params[k])):
                 entries += [(kind, int(vr), val.item()) for vr, val in zip(vrs, vals)]
+            mkey = (str(spec.fmu), spec.name, spec.model_identifier,
+                    _fmu_key(scen, plan.case, spec.name), tuple(entries), plan.start, plan.stop)
+            if mkey in memo:
+                for fk in memo[mkey]:
+                    found[fk].append(plan.case)
+                continue
+            touched = memo[mkey] = []
+
+            def add(fk, case=plan.case, touched=touched):
+                found.setdefault(fk, []).append(case)
+                touched.append(fk)
             rejected = set()
             why = _binary_problem(spec)
             if why is None:
@@ -139,8 +153,7 @@ def check_parameters(scen, plans) -> list:
                                           f"{Path(spec.fmu).name}:")
                     why = f"{spec.model_identifier}'s binary cannot be used: {text}"
             if why is not None:
-                found.setdefault((_fmu_key(scen, plan.case, spec.name),
-                                  f"{why} ({{cases}})"), []).append(plan.case)
+                add((_fmu_key(scen, plan.case, spec.name), f"{why} ({{cases}})"))
                 continue
             try:
                 for kind, vr, val in entries:
@@ -149,9 +162,8 @@ def check_parameters(scen, plans) -> list:
                         continue
                     name = names.get(vr, f"vr {vr}")
                     path = f"parameters.{spec.name}.{name}"
-                    found.setdefault((path, f"'{spec.name}.{name}' = {val!r} ({{cases}}) rejected by "
-                                      f"{spec.model_identifier}: {_fmu_message(spec.name, n_log)}"),
-                                     []).append(plan.case)
+                    add((path, f"'{spec.name}.{name}' = {val!r} ({{cases}}) rejected by "
+                               f"{spec.model_identifier}: {_fmu_message(spec.name, n_log)}"))
                     rejected.add(vr)
                     # the instance is in its error state now: start a new one without this value
                     probe.close()
@@ -166,9 +178,9 @@ def check_parameters(scen, plans) -> list:
                 n_log = len(_LOGS.get(spec.name, ()))
                 if not probe.initialize():
                     path = f"parameters.{spec.name}"
-                    found.setdefault((path, f"{spec.model_identifier} rejected the parameter "
-                                      f"combination ({{cases}}) at initialization: "
-                                      f"{_fmu_message(spec.name, n_log)}"), []).append(plan.case)
+                    add((path, f"{spec.model_identifier} rejected the parameter "
+                               f"combination ({{cases}}) at initialization: "
+                               f"{_fmu_message(spec.name, n_log)}"))
             finally:
                 probe.close()
     return [Problem(scen.origin(path), path,
