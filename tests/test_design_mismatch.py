@@ -127,46 +127,38 @@ def test_gains_file_without_plant_record_is_reported(tmp_path, capsys):
     assert rc == 2 and "does not record the plant it was designed for" in err
 
 
-def test_swapped_controller_fmu_carries_its_design(tmp_path, capsys):
-    """Controller_seed000_hinf.fmu (built by the synthesis) swapped in without a gains file."""
-    fmu = ROOT / "fmus" / "Controller_seed000_hinf.fmu"
-    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\nparameters:\n  body: {{m_s: 1400}}\n"
-                  "cases:\n  active:\n    parameters: {ctrl: {gains: null}}\n"
-                  f"    instances: {{ctrl: {{fmu: {fmu}}}}}\n")
-    rc, err, _ = _validate(capsys, f)
+def _swap_scenario(tmp_path, fmu, m_s=1400, name="s.yaml"):
+    body = f"parameters:\n  body: {{m_s: {m_s}}}\n" if m_s is not None else ""
+    return _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\n{body}"
+                     "cases:\n  active:\n    parameters: {ctrl: {gains: null}}\n"
+                     f"    instances: {{ctrl: {{fmu: {fmu}}}}}\n", name)
+
+
+@pytest.mark.parametrize("built_by", ["synthesis", "designs-fmi2", "designs-fmi3"])
+def test_swapped_controller_fmu_carries_its_design(tmp_path, capsys, built_by):
+    """A controller FMU swapped in without a gains file: Controller_seed000_hinf.fmu built by
+    the synthesis, or a variant of ``models.build Controller --designs DIR`` (how `make fmus`
+    builds fmus/fmi3/Controller_*), FMI 2.0 or 3.0, records its design's plant."""
+    if built_by == "synthesis":
+        fmu = ROOT / "fmus" / "Controller_seed000_hinf.fmu"
+    else:
+        from models import build
+        gdir = tmp_path / "g"
+        gdir.mkdir()
+        (gdir / "seed000_hinf.json").write_text(GAINS.read_text())
+        out = tmp_path / built_by
+        assert build.main(["Controller", "--designs", str(gdir), "--out", str(out),
+                           "--fmi-version", built_by[-1]]) == 0
+        fmu = out / "Controller_seed000_hinf.fmu"
+        capsys.readouterr()
+    rc, err, _ = _validate(capsys, _swap_scenario(tmp_path, fmu))
     # the swapped FMU in 'active', and bump40's 'hinf' case (gains/seed000_hinf.json)
     assert rc == 2 and err.startswith("2 problems found"), err
     assert "s.yaml: cases.active.instances.ctrl.fmu" in err
-    assert "(fmus/Controller_seed000_hinf.fmu) was designed for body.m_s = 690 kg" in err
+    assert "Controller_seed000_hinf.fmu) was designed for body.m_s = 690 kg" in err
     assert "with 1400 kg" in err
-
-
-@pytest.mark.parametrize("fmi_version", [2, 3])
-def test_controller_built_with_designs_carries_its_design(tmp_path, capsys, fmi_version):
-    """``models.build Controller --designs DIR`` (how `make fmus` builds fmus/fmi3/Controller_*)
-    records the gains file's plant in the FMU, so a swapped-in FMI 2.0 or 3.0 variant is
-    checked against the body like the synthesis's own FMU."""
-    from models import build
-    gdir = tmp_path / "g"
-    gdir.mkdir()
-    (gdir / "seed000_hinf.json").write_text(GAINS.read_text())
-    out = tmp_path / f"fmi{fmi_version}"
-    assert build.main(["Controller", "--designs", str(gdir), "--out", str(out),
-                       "--fmi-version", str(fmi_version)]) == 0
-    fmu = out / "Controller_seed000_hinf.fmu"
-    capsys.readouterr()
-    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\nparameters:\n  body: {{m_s: 1400}}\n"
-                  "cases:\n  active:\n    parameters: {ctrl: {gains: null}}\n"
-                  f"    instances: {{ctrl: {{fmu: {fmu}}}}}\n")
-    rc, err, _ = _validate(capsys, f)
-    assert rc == 2 and err.startswith("2 problems found"), err
-    assert "s.yaml: cases.active.instances.ctrl.fmu" in err
-    assert "was designed for body.m_s = 690 kg" in err and "with 1400 kg" in err
     # the same car as the design's: quiet
-    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\n"
-                  "cases:\n  active:\n    parameters: {ctrl: {gains: null}}\n"
-                  f"    instances: {{ctrl: {{fmu: {fmu}}}}}\n", name="ok.yaml")
-    rc, err, _ = _validate(capsys, f)
+    rc, err, _ = _validate(capsys, _swap_scenario(tmp_path, fmu, None, "ok.yaml"))
     assert rc == 0, err
 
 
