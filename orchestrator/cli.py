@@ -311,7 +311,8 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
         Worker processes for sweeps.
     quiet : bool
     timeseries : bool
-        Sweeps: also write decimated per-point CSVs.
+        Sweeps: also write decimated per-point CSVs (also when the scenario sets
+        ``output.sweep_timeseries: true``).
     decimate : int, optional
     plots : bool
     loop : {"c", "python"}, optional
@@ -345,6 +346,7 @@ def execute(scen, plans, jobs=None, quiet=False, timeseries=False, decimate=None
     from .plan import sweep_plans
 
     t0 = time.perf_counter()
+    timeseries = bool(timeseries or scen.sweep_timeseries)    # --timeseries or the scenario's
     dec = decimate or scen.decimate
     sw = scen.sweep
     allp = [q for p in plans for q in sweep_plans(scen, p)] if sw is not None else list(plans)

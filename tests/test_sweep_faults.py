@@ -395,3 +395,18 @@ def test_worker_formatted_csv_is_savetxt_of_the_series(tmp_path, fmus, jobs):
         buf.write(",".join(["time", *p.record_names]) + "\n")
         np.savetxt(buf, np.column_stack([t, v]), delimiter=",", fmt="%.17g")
         assert text == buf.getvalue()
+
+
+def test_scenario_output_sweep_timeseries_writes_the_csvs(tmp_path, fmus):
+    """``output: {sweep_timeseries: true, decimate: 5}`` in the scenario does what
+    ``--timeseries --decimate 5`` does (docs/scenario-format.md, ``output``)."""
+    gains = [0.0] * len(SPEEDS)
+    out = tmp_path / "res"
+    text = _sweep_yaml(fmus, gains) + (f"output: {{dir: {out}, sweep_timeseries: true, "
+                                       "decimate: 5}\n")
+    assert main(["run", str(write(tmp_path, "ts.yaml", text)), "--quiet", "--no-plots"]) == 0
+    csvs = sorted((out / "timeseries").glob("*.csv"))
+    assert len(csvs) == len(SPEEDS), csvs
+    rows = csvs[0].read_text().splitlines()
+    assert rows[0].startswith("time,") and len(rows) == 1 + 3000 // 5 + 1
+    assert [float(r.split(",")[0]) for r in rows[1:3]] == [0.0, 5e-4]
