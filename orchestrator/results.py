@@ -12,18 +12,19 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from models.atomic import atomic_write as _atomic_write
 
 from .errors import RunFailure
 
 
 # --------------------------------------------------------------------------- atomic files
 def atomic_write(path, data) -> Path:
-    """Write ``data`` (bytes or str) to ``path`` atomically.
+    """Write ``data`` (bytes or str) to ``path`` atomically, readable as ``open()`` would make
+    it (:func:`models.atomic.atomic_write`).
 
     Parameters
     ----------
@@ -34,24 +35,7 @@ def atomic_write(path, data) -> Path:
     -------
     Path
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if isinstance(data, str):
-        data = data.encode("utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    return _atomic_write(path, data)
 
 
 # --------------------------------------------------------------------------- metrics

@@ -30,10 +30,11 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+
+from models.atomic import temporary
 
 from .errors import Problem, ScenarioError
 
@@ -405,7 +406,7 @@ def export_ssp(scenario, output, case=None, sweep_value=None) -> Path:
         raise RuntimeError("the generated SystemStructure.ssd violates the SSP 1.0 schema:\n  "
                            + "\n  ".join(errors))
     output.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{output.name}.", suffix=".tmp", dir=output.parent)
+    fd, tmp = temporary(output)          # mode as open() would give it (not mkstemp's 0600)
     try:
         with os.fdopen(fd, "wb") as f:
             with zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as z:
