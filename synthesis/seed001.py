@@ -310,10 +310,19 @@ def _result(name, plant, K_norm, sof, gamma, method, params, certificate, solver
                         extra=extra, plant=plant_record(plant))
 
 
-def _compare(K_norm, K_pub):
-    d = (np.asarray(K_norm) - K_pub) / np.abs(K_pub)
-    return {"published": K_pub.tolist(), "ours": np.asarray(K_norm).tolist(),
-            "relative_difference": d.tolist()}
+def _compare(K_norm, K_pub, plant):
+    """Our normalized gain beside the paper's published one, or None when they are not
+    comparable: another choice of measurements than the paper's y = [x[1], x[2], x[4]] (a
+    gain of another shape or meaning: a user's spec), or another car."""
+    K = np.asarray(K_norm)
+    paper = quarter_car()
+    same_car = all(np.isclose(plant.params[k], v, rtol=1e-12, atol=0.0)
+                   for k, v in paper.params.items() if k in plant.params)
+    if (K.shape != K_pub.shape or tuple(plant.measurement_names) != tuple(paper.measurement_names)
+            or not same_car):
+        return None
+    d = (K - K_pub) / np.abs(K_pub)
+    return {"published": K_pub.tolist(), "ours": K.tolist(), "relative_difference": d.tolist()}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -397,7 +406,7 @@ def design_full_sof(solver: str = "CLARABEL", plant=None, r: float = PAPER["r_fu
                     "margin": so.EPS, "bump": bump or bump_defaults()}, c, raw.solver,
                    {"gamma2": raw.gamma2, "gamma2_paper_text": PAPER["gamma2_full_text"],
                     "gamma2_invariant_point_bound": inv ** 2,
-                    "K_e_comparison": _compare(raw.K, K_E_PUBLISHED),
+                    "K_e_comparison": _compare(raw.K, K_E_PUBLISHED, plant),
                     "L_zero_attempt": attempt_L0,
                     "band_peak_4_8Hz": band_peak(plant, raw.K @ plant.C)})
 
@@ -542,7 +551,7 @@ def _ff_design(name, sof, solver, plant=None, band_hz=PAPER["band_hz"],
              "reduction_percent": float(100 * (1 - ours / full_band)),
              "hinf": c["checks"]["hinf_consistency"]["hinf"]}
     if sof:
-        extra["K_f_comparison"] = _compare(K, K_F_PUBLISHED)
+        extra["K_f_comparison"] = _compare(K, K_F_PUBLISHED, plant)
     method = ("direct search of the %s gain minimizing the %g-%g Hz peak under the eq. (35) bump "
               "constraints (<= %.1f of each limit) and a full-band cap (%.2f x Theorem 3 gamma), "
               "band bound certified by the GKYP lemma (eq. (8), LMI in P, Q, gamma^2)"

@@ -238,3 +238,25 @@ def test_failed_certificate_is_exit_1_naming_the_check_and_writes_nothing(tmp_pa
     max_u = float(err.split("max_u = ")[1].split()[0])
     assert max_u > 3000.0
     assert not out.exists()
+
+
+@pytest.mark.parametrize("meas", [["x[1]", "x[2]"], ["x[4]", "x[2]", "x[1]"]])
+def test_output_feedback_on_other_measurements_is_designed(tmp_path, capsys, meas):
+    """A user's SOF on other measurements than seed 001's y = [x[1], x[2], x[4]]: designed and
+    certified; no comparison with the paper's published gain (another gain: it had crashed
+    comparing a 1x2 gain with the paper's 1x3)."""
+    import json
+    text = ("name: t_sof\nplant:\n  model: QuarterCar\n  parameters: {m_s: 400}\n"
+            "  measurements: [" + ", ".join(f'"{m}"' for m in meas) + "]\n"
+            "method: {name: full_sof}\nconstraints: {actuator_force: 2000, tyre_load: 1.0}\n")
+    out = tmp_path / "out"
+    rc = cli.main(["design", str(_write(tmp_path, text)), "--gains-dir", str(out),
+                   "--fmu-dir", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    g = json.loads((out / "t_sof.json").read_text())
+    assert np.asarray(g["K"]).shape == (1, len(meas))
+    assert g["plant"]["measurements"] == meas and g["plant"]["parameters"]["m_s"] == 400.0
+    assert g["extra"]["K_e_comparison"] is None
+    assert sorted(k for k in g["parameters"] if k.startswith("K[")) == \
+        [f"K[1,{j}]" for j in range(1, len(meas) + 1)]
