@@ -4,7 +4,7 @@
 # units = factor * value + offset. Optional `display`: display units, shown value = factor * value + offset.
 "1":      {}
 kg:       {kg: 1}
-m:        {m: 1}
+m:        {m: 1, display: [{name: mm, factor: 1000.0}, {name: cm, factor: 100.0}]}
 s:        {s: 1}
 A:        {A: 1}
 K:        {K: 1}
@@ -17,8 +17,8 @@ m2:       {m: 2}
 rad/m:    {rad: 1, m: -1}
 rad/s:    {rad: 1, s: -1, display: [{name: rpm, factor: 9.549296585513721}]}
 rad/s2:   {rad: 1, s: -2}
-N:        {kg: 1, m: 1, s: -2}
-N/m:      {kg: 1, s: -2}
+N:        {kg: 1, m: 1, s: -2, display: [{name: kN, factor: 0.001}]}
+N/m:      {kg: 1, s: -2, display: [{name: N/mm, factor: 0.001}, {name: kN/m, factor: 0.001}]}
 N.s/m:    {kg: 1, s: -1}
 N.m:      {kg: 1, m: 2, s: -2}
 N.m/A:    {kg: 1, m: 2, s: -2, A: -1}

@@ -166,12 +166,22 @@ def test_units_match_units_yaml(block, fmu_files):
 
 
 def test_units_yaml_physics():
-    """Spot-check the SI exponents in units.yaml against textbook definitions."""
-    assert UNITS["N"] == {"kg": 1, "m": 1, "s": -2}
-    assert UNITS["N/m"] == {"kg": 1, "s": -2}
-    assert UNITS["N.s/m"] == {"kg": 1, "s": -1}
-    assert UNITS["kg.m2"] == {"kg": 1, "m": 2}
-    assert UNITS["m/s2"] == {"m": 1, "s": -2}
+    """Spot-check the SI exponents and display factors in units.yaml against textbook definitions."""
+    def base(u):
+        return {k: v for k, v in UNITS[u].items() if k != "display"}
+
+    def display(u):
+        return {d["name"]: d["factor"] for d in UNITS[u].get("display", [])}
+    assert base("N") == {"kg": 1, "m": 1, "s": -2}
+    assert base("N/m") == {"kg": 1, "s": -2}
+    assert base("N.s/m") == {"kg": 1, "s": -1}
+    assert base("kg.m2") == {"kg": 1, "m": 2}
+    assert base("m/s2") == {"m": 1, "s": -2}
+    # display = factor * SI value: 1 N = 0.001 kN, 1 m = 1000 mm = 100 cm, 1 N/m = 0.001 N/mm
+    assert display("N") == {"kN": 1e-3}
+    assert display("m") == {"mm": 1e3, "cm": 1e2}
+    assert display("N/m") == {"N/mm": 1e-3, "kN/m": 1e-3}
+    assert display("m/s") == {"km/h": 3.6}
 
 
 @pytest.mark.parametrize("block", BUILDABLE)

@@ -72,6 +72,17 @@ def test_matching_body_and_unit_conversion_stay_quiet(tmp_path, capsys):
                   "parameters:\n  body: {m_s: {value: 690, unit: kg}, L_f: 1.3}\n")
     rc, err, out = _validate(capsys, f)
     assert rc == 0, err
+    # display units of the blocks (models/units.yaml): seed 000 Table 1 k_sf = 18000 N/m,
+    # k_sr = 22000 N/m, L_f = 1.3 m
+    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\nparameters:\n  body: "
+                  "{k_sf: {value: 18, unit: N/mm}, k_sr: {value: 22, unit: kN/m}, "
+                  "L_f: {value: 130, unit: cm}}\n", "du.yaml")
+    rc, err, out = _validate(capsys, f)
+    assert rc == 0, err
+    f = _scenario(tmp_path, f"extends: {SC / 'bump40.yaml'}\nparameters:\n  body: "
+                  "{k_sf: {value: 25, unit: N/mm}, L_f: {value: 1200, unit: mm}}\n", "du2.yaml")
+    rc, err, out = _validate(capsys, f)
+    assert rc == 2 and "with 25000 N/m" in err and "with 1.2 m" in err, err
 
 
 def test_project_scenarios_are_valid_and_montecarlo_is_declared(capsys):
