@@ -154,7 +154,7 @@ def main(argv=None, background_plots=False) -> int:
         print(f"interrupted ({interrupt.signal_name(e)}); {note}", file=sys.stderr)
         return interrupt.exit_code(e)
     except ImportError as e:            # Ctrl-C while numpy/scipy imported their C parts
-        k = interrupt.in_chain(e)
+        k = interrupt.in_chain(e) or interrupt.received()
         if k is None:
             raise
         print(f"interrupted ({interrupt.signal_name(k)}); nothing was written", file=sys.stderr)

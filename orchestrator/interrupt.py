@@ -30,6 +30,7 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 _DEPTH = 0            # nesting of deferred() blocks (main thread)
 _PENDING = None       # a signal received inside a deferred() block
+_RECEIVED = None      # the first signal our handler saw in this process (see received())
 
 
 class Interrupted(KeyboardInterrupt):
@@ -70,6 +71,16 @@ def in_chain(e: BaseException):
     return None
 
 
+def received():
+    """The interrupt our handler saw, as an :class:`Interrupted`, or None.
+
+    For an error raised where the interrupt itself was swallowed: a C extension imported
+    while the signal arrived can turn it into an ``ImportError`` that does not chain it
+    (numpy: ``PyCapsule_Import could not import module "datetime"``).
+    """
+    return None if _RECEIVED is None else Interrupted(_RECEIVED)
+
+
 def signal_name(e: BaseException) -> str:
     """``SIGINT`` or ``SIGTERM``: the signal an interrupt came from."""
     return signal.Signals(exit_code(e) - 128).name
@@ -90,7 +101,9 @@ def callback(func):
 
 
 def _handler(signum, frame):
-    global _PENDING
+    global _PENDING, _RECEIVED
+    if _RECEIVED is None:
+        _RECEIVED = int(signum)
     if _DEPTH:
         if _PENDING is None:
             _PENDING = signum
@@ -167,10 +180,11 @@ def handled():
     The previous handlers and wakeup fd are restored at the end (for callers that run
     :func:`orchestrator.cli.main` in-process). Outside the main thread: a no-op.
     """
-    global _OURS
+    global _OURS, _RECEIVED
     if not _main_thread():
         yield
         return
+    _RECEIVED = None          # a new command (cli.main may run in-process more than once)
     old = {s: signal.getsignal(s) for s in SIGNALS}
     r, w = os.pipe()
     os.set_blocking(w, False)

@@ -282,7 +282,20 @@ def test_ctrl_c_inside_a_c_extension_import(monkeypatch, capsys, tmp_path):
     assert main(["validate", str(tmp_path / "any.yaml")]) == 130
     assert "interrupted (SIGINT); nothing was written" in capsys.readouterr().err
 
-    def broken_install(args):       # an ImportError of its own stays an error
+    def swallowed(args):
+        # the same where the extension swallows the interrupt and raises an ImportError of
+        # its own (numpy's PyCapsule_Import: no cause, no context; seen in a full-suite run)
+        try:
+            interrupt._handler(signal.SIGINT, None)
+        except KeyboardInterrupt:
+            pass
+        raise ImportError("PyCapsule_Import could not import module \"datetime\"")
+    monkeypatch.setattr(cli, "_main", swallowed)
+    assert main(["validate", str(tmp_path / "any.yaml")]) == 130
+    assert "interrupted (SIGINT); nothing was written" in capsys.readouterr().err
+
+    def broken_install(args):       # an ImportError of its own stays an error (in a new
+        # command: the interrupt of the previous one is forgotten)
         raise ImportError("no module named numpy")
     monkeypatch.setattr(cli, "_main", broken_install)
     with pytest.raises(ImportError):
