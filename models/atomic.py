@@ -7,11 +7,12 @@ in ``models/`` so that the orchestrator and the synthesis share it without impor
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write", "file_mode", "temporary"]
+__all__ = ["atomic_file", "atomic_write", "file_mode", "temporary"]
 
 
 def file_mode() -> int:
@@ -31,33 +32,22 @@ def temporary(path: Path):
     return fd, tmp
 
 
-def atomic_write(path, data, fsync: bool = True) -> Path:
-    """Write ``data`` (bytes or str, UTF-8) to ``path`` atomically.
+@contextlib.contextmanager
+def atomic_file(path, fsync: bool = True):
+    """``with atomic_file(path) as f:`` write to ``f`` (binary); ``path`` is replaced when the
+    block ends without an error, and untouched (the temporary file removed) otherwise.
 
-    The data go to a temporary file in the same folder, which then replaces ``path``
-    (``os.replace``): a reader sees the old file or the new one, never a part of it. On an
-    error or an interrupt the temporary file is removed and ``path`` is untouched.
-
-    Parameters
-    ----------
-    path : str or Path
-    data : bytes or str
-    fsync : bool
-        Flush the data to the disk before the replace (a crash then leaves the old or the new
-        file, not an empty one).
-
-    Returns
-    -------
-    Path
+    The data go to a hidden temporary file in the same folder (:func:`temporary`), which then
+    replaces ``path`` (``os.replace``): a reader sees the old file or the new one, never a part
+    of it. ``fsync``: flush the data to the disk before the replace (a crash then leaves the
+    old or the new file, not an empty one).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if isinstance(data, str):
-        data = data.encode("utf-8")
     fd, tmp = temporary(path)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            yield f
             if fsync:
                 f.flush()
                 os.fsync(f.fileno())
@@ -68,4 +58,23 @@ def atomic_write(path, data, fsync: bool = True) -> Path:
         except OSError:
             pass
         raise
-    return path
+
+
+def atomic_write(path, data, fsync: bool = True) -> Path:
+    """Write ``data`` (bytes or str, UTF-8) to ``path`` atomically (:func:`atomic_file`).
+
+    Parameters
+    ----------
+    path : str or Path
+    data : bytes or str
+    fsync : bool
+
+    Returns
+    -------
+    Path
+    """
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    with atomic_file(path, fsync) as f:
+        f.write(data)
+    return Path(path)

@@ -29,12 +29,11 @@ feedthrough outputs one step late (``docs/using-elsewhere.md`` derives the conse
 from __future__ import annotations
 
 import hashlib
-import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from models.atomic import temporary
+from models.atomic import atomic_file
 
 from .errors import Problem, ScenarioError
 
@@ -405,26 +404,14 @@ def export_ssp(scenario, output, case=None, sweep_value=None) -> Path:
     if errors:   # a bug in this exporter, not a user error
         raise RuntimeError("the generated SystemStructure.ssd violates the SSP 1.0 schema:\n  "
                            + "\n  ".join(errors))
-    output.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = temporary(output)          # mode as open() would give it (not mkstemp's 0600)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            with zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as z:
-                z.writestr("SystemStructure.ssd", xml)
-                written = set()
-                for fmu, arc in sorted(sources.items(), key=lambda kv: kv[1]):
-                    if arc in written:      # another path to identical bytes
-                        continue
-                    written.add(arc)
-                    # FMUs are zip files already: stored, not recompressed
-                    z.write(fmu, arc, compress_type=zipfile.ZIP_STORED)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, output)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    with atomic_file(output) as f:       # mode as open() would give it (not mkstemp's 0600)
+        with zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("SystemStructure.ssd", xml)
+            written = set()
+            for fmu, arc in sorted(sources.items(), key=lambda kv: kv[1]):
+                if arc in written:      # another path to identical bytes
+                    continue
+                written.add(arc)
+                # FMUs are zip files already: stored, not recompressed
+                z.write(fmu, arc, compress_type=zipfile.ZIP_STORED)
     return output

@@ -64,3 +64,17 @@ def test_gains_file_mode(tmp_path):
     from synthesis import gains
     gains._atomic_write(tmp_path / "y.json", b"{}")
     assert _mode(tmp_path / "y.json") == file_mode()
+
+
+def test_failed_atomic_file_leaves_the_old_file_and_no_temporary(tmp_path):
+    from models.atomic import atomic_file
+    p = tmp_path / "out.bin"
+    p.write_bytes(b"old")
+    with pytest.raises(RuntimeError):
+        with atomic_file(p) as f:
+            f.write(b"half of the new")
+            raise RuntimeError("interrupted")
+    assert p.read_bytes() == b"old" and sorted(x.name for x in tmp_path.iterdir()) == ["out.bin"]
+    with atomic_file(p) as f:
+        f.write(b"new")
+    assert p.read_bytes() == b"new" and sorted(x.name for x in tmp_path.iterdir()) == ["out.bin"]
