@@ -5,7 +5,7 @@
  * ModelData), the generated variables.c (cfg_*) and the block's model.c (model_*). What it shares
  * with the FMI 3.0 layer (fmi3_framework.c) -- logging, lazy evaluation, the step, the FMU state
  * copy -- is in framework.c (declared in framework.h); this file holds the FMI 2.0 state masks,
- * the host's callbacks and memory functions, and the fmi2XXX signatures.
+ * the host's callbacks and memory functions, and the signature of every fmi2 API function.
  *
  * State machine: every API function has a mask of the instance states it may be called in
  * (the call table of FMI 2.0.4 sec. 4.2.4). A call outside its mask, or any call
@@ -13,7 +13,7 @@
  * instance into STATE_ERROR, where the table accepts the getters, the six FMU-state functions
  * (restore a state saved earlier, FMI 2.0 sec. 2.1.3), fmi2GetDirectionalDerivative,
  * fmi2GetRealOutputDerivatives, fmi2SetDebugLogging, fmi2Reset and fmi2FreeInstance (not the
- * fmi2GetXXXStatus functions).
+ * status queries fmi2GetStatus, fmi2GetRealStatus and the other three).
  *
  * Logging: messages go to the host's logger with the category name; the text starts with
  * "[instanceName] function: ". Errors (logStatusError) are always passed to the logger, so every

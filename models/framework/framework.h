@@ -4,8 +4,8 @@
  * layers differ, the core and the equations do not.
  *
  * Division of labour
- *   fmi2_framework.c : every fmi2XXX function (FMI 2.0 state masks, host callbacks and memory).
- *   fmi3_framework.c : every fmi3XXX function (FMI 3.0 state masks, logMessage callback).
+ *   fmi2_framework.c : every fmi2 API function (FMI 2.0 state masks, host callbacks and memory).
+ *   fmi3_framework.c : every fmi3 API function (FMI 3.0 state masks, logMessage callback).
  *                      A build compiles exactly one of the two (config.h: FMI_VERSION).
  *   framework.c      : what both layers share: the instance state machine helpers, logging
  *                      with declared categories, worst-status-wins, lazy evaluation, the step,
