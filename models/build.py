@@ -49,7 +49,6 @@ BUILD_DIR = ROOT / "build"
 FRAMEWORK_DIR = MODELS_DIR / "framework"
 #: the framework's C files shared by both FMI versions (plus the version's API layer, first)
 CORE_SOURCES = ("framework.c", "linalg.c", "pwl.c")
-FRAMEWORK_SOURCES = ("fmi2_framework.c",) + CORE_SOURCES
 FRAMEWORK_HEADERS = ("framework.h", "pwl.h")
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: per FMI version: API layer, FMI headers from fmpy (an FMI 3.0 build also takes the FMI 2.0
@@ -66,7 +65,6 @@ CC = "gcc"
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden")
 LDFLAGS = ("-shared",)
 LIBS = ("-lm",)
-PLATFORM = "linux64"
 #: MinGW-w64 cross-compiler (Debian package gcc-mingw-w64-x86-64); environment WIN64_CC
 #: overrides it, WIN64_CC="" turns the Windows build off. On PE only the functions marked
 #: __declspec(dllexport) by the FMI headers are exported; -static-libgcc keeps libgcc inside
@@ -248,23 +246,25 @@ def load_gains(path) -> dict:
     return dict(data["parameters"])
 
 
-def design_resources(path) -> dict:
-    """``{"design.json": bytes}`` for a controller variant built from a gains file, or ``{}``.
+def design_record(design: str, plant: dict, spec_file) -> dict:
+    """``{"design.json": bytes}``: the resource a designed controller FMU carries,
+    ``{"design", "plant", "spec"}`` (the plant the design was computed for; the orchestrator's
+    design check, ``orchestrator/designcheck.py``, reads it). ``plant`` must be JSON data."""
+    record = {"design": design, "plant": plant, "spec": spec_file}
+    return {"design.json": (json.dumps(record, indent=2) + "\n").encode()}
 
-    The same record ``synthesis.gains.build_controller_fmu`` puts in the FMU
-    (``{"design", "plant", "spec"}``), so that the orchestrator's design check
-    (``orchestrator/designcheck.py``) knows the plant of an FMU built with ``--designs``
-    (FMI 2.0 or 3.0) as it knows that of one the synthesis built. A gains file without a
-    ``"plant"`` record (written by hand) gives no resource.
-    """
+
+def design_resources(path) -> dict:
+    """:func:`design_record` of a gains file, for a controller variant built from it with
+    ``--designs`` (FMI 2.0 or 3.0), so that its FMU is checked like one the synthesis built;
+    ``{}`` for a gains file without a ``"plant"`` record (written by hand)."""
     p = Path(path)
     data = json.loads(p.read_text())          # load_gains has read it already: valid JSON
     if not isinstance(data.get("plant"), dict):
         return {}
     spec = data.get("spec")
-    record = {"design": data.get("design", p.stem), "plant": data["plant"],
-              "spec": spec.get("file") if isinstance(spec, dict) else None}
-    return {"design.json": (json.dumps(record, indent=2) + "\n").encode()}
+    return design_record(data.get("design", p.stem), data["plant"],
+                         spec.get("file") if isinstance(spec, dict) else None)
 
 
 def parse_set(items) -> dict:

@@ -250,10 +250,8 @@ def _validate(args):
                     **({"record_every": args.record_every, "timeseries": args.timeseries or None,
                         "decimate": args.decimate, "jobs": args.jobs} if run else {}))
     scen, plans = validate(args.scenario, getattr(args, "out", None), budget)
-    from .designcheck import problems as design_problems   # gains vs the body they drive
-    mismatched = design_problems(scen, plans)
-    if mismatched:
-        raise ScenarioError(mismatched)
+    from .designcheck import check as check_designs      # gains vs the body they drive
+    check_designs(scen, plans)
     # what the XML cannot express (exclusive bounds, relations between parameters): ask
     # the FMUs, in throw-away instances, before anything is stepped
     from .precheck import check_parameters
@@ -265,32 +263,32 @@ def _validate(args):
 
 def _export_ssp(args) -> int:
     from .ssp import export_ssp
-    try:
-        out = export_ssp(args.scenario, args.output, case=args.case, sweep_value=args.sweep_value)
-    except ScenarioError as e:
-        print(e.report(), file=sys.stderr)
-        return EXIT_INPUT
-    except OSError as e:
-        print(f"export-ssp: cannot write '{args.output}': {e.strerror or e}", file=sys.stderr)
-        return EXIT_INPUT
-    print(f"ssp: {out}")
-    return EXIT_OK
+    return _write_output("export-ssp", "ssp", args.output, lambda: export_ssp(
+        args.scenario, args.output, case=args.case, sweep_value=args.sweep_value))
 
 
 def _diagram(args, scen, plans) -> int:
     from .diagram import DiagramToolError, write_diagram
+    return _write_output("diagram", "diagram", args.output,
+                         lambda: write_diagram(scen, plans, args.output, case=args.case),
+                         tool_error=DiagramToolError)
+
+
+def _write_output(command, done, output, write, tool_error=()) -> int:
+    """Run ``write()`` (it returns the file written) with the exit codes of a one-file command:
+    a bad scenario or an unwritable ``output`` 2, the external tool failing 1, else 0."""
     try:
-        out = write_diagram(scen, plans, args.output, case=args.case)
+        out = write()
     except ScenarioError as e:
         print(e.report(), file=sys.stderr)
         return EXIT_INPUT
-    except DiagramToolError as e:
-        print(f"diagram: {e}", file=sys.stderr)
+    except tool_error as e:
+        print(f"{command}: {e}", file=sys.stderr)
         return EXIT_SIM
     except OSError as e:
-        print(f"diagram: cannot write '{args.output}': {e.strerror or e}", file=sys.stderr)
+        print(f"{command}: cannot write '{output}': {e.strerror or e}", file=sys.stderr)
         return EXIT_INPUT
-    print(f"diagram: {out}")
+    print(f"{done}: {out}")
     return EXIT_OK
 
 
@@ -399,7 +397,6 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
         return stage / "timeseries" / f"{allp[k].case}_{allp[k].sweep_value:g}.csv"
 
     def on_result(j, entry):
-        nonlocal files
         k = todo[j]
         if isinstance(entry, RunFailure) or sw is None:
             return None
@@ -410,7 +407,7 @@ def _execute_in(folder, scen, plans, allp, *, jobs, quiet, timeseries, dec, plot
         return m                          # the series is on disk: not kept in memory
 
     runs = run_many([allp[k] for k in todo], jobs=jobs, progress=not quiet,
-                    keep_series=timeseries or sw is None, decimate=dec if sw else 1,
+                    decimate=dec if sw else 1,
                     desc=scen.name, loop=loop, dask=dask, limits=scen.limits,
                     record_every=record_every, fail_fast=fail_fast, on_result=on_result,
                     resumed=len(folder.done), series_csv=timeseries or sw is None)

@@ -25,24 +25,18 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import zipfile
 from pathlib import Path
 
-__all__ = ["REL_TOL", "KEY", "problems", "records"]
+from .scenario import _display, fmu_key
+
+__all__ = ["REL_TOL", "KEY", "check", "problems", "records"]
 
 #: relative tolerance of the parameter comparison (float noise only)
 REL_TOL = 1e-9
 #: the scenario key declaring a deliberate mismatch
 KEY = "design_mismatch"      # read and checked by orchestrator.scenario._design_mismatch
-
-
-def _shown(p) -> str:
-    try:
-        return os.path.relpath(p)
-    except ValueError:
-        return str(p)
 
 
 def _equal(a, b: float) -> bool:
@@ -111,13 +105,6 @@ def _kcols(params):
     return (max(cols) if cols else 0) if named else None
 
 
-def _elements(info, variable: str) -> list:
-    """Scalar names of ``variable`` (itself, or the elements of an array base name)."""
-    if variable in info.vars:
-        return [variable]
-    return list(info.elements(variable) or ())
-
-
 def _wiring(scen, plan, idx, ctrl: str, body: str, rec) -> list:
     """The controller's measurements as the design assumed them, against the connections.
 
@@ -132,7 +119,7 @@ def _wiring(scen, plan, idx, ctrl: str, body: str, rec) -> list:
     from .plan import model_info
     cinfo = model_info(plan.instances[idx[ctrl]].fmu)
     binfo = model_info(plan.instances[idx[body]].fmu)
-    ys = _elements(cinfo, "y")
+    ys = cinfo.scalars("y")
     ncols = rec.get("kcols")
     if ncols is None:               # a controller FMU built by the synthesis: its start values
         starts = {}
@@ -145,7 +132,7 @@ def _wiring(scen, plan, idx, ctrl: str, body: str, rec) -> list:
     meas = rec["measurements"]
     # output feedback: the recorded measurements; state feedback (the gain has a column per
     # state, more than the plant's measurements): the body's state x in order
-    expected = meas if meas and ncols <= len(meas) else _elements(binfo, "x")
+    expected = meas if meas and ncols <= len(meas) else binfo.scalars("x")
     expected = expected[:ncols]
     if not ys or not expected:
         return []                   # not the project's Controller / body, or a zero gain
@@ -153,9 +140,9 @@ def _wiring(scen, plan, idx, ctrl: str, body: str, rec) -> list:
     for c in scen.connections:
         if c.dst.instance != ctrl or c.src.instance not in idx:
             continue
-        dn = _elements(cinfo, c.dst.variable)
+        dn = cinfo.scalars(c.dst.variable)
         sinfo = model_info(plan.instances[idx[c.src.instance]].fmu)
-        sn = _elements(sinfo, c.src.variable)
+        sn = sinfo.scalars(c.src.variable)
         if len(sn) != len(dn):
             continue                # reported by the loader
         for a, b in zip(sn, dn):
@@ -215,14 +202,12 @@ def _analyse(scen, plans) -> dict:
         # a controller FMU built by the synthesis (Controller_<design>.fmu) without a gains file
         for inst in plan.instances:
             if inst.name not in with_gains:
-                swap = f"cases.{plan.case}.instances.{inst.name}.fmu"
-                designs.append((inst.name, Path(inst.fmu), swap if swap in (scen.origins or {})
-                                else f"instances.{inst.name}.fmu"))
+                designs.append((inst.name, Path(inst.fmu), fmu_key(scen, plan.case, inst.name)))
         for ctrl, gpath, key in designs:
             rec, bad = _read_plant(gpath)
             if rec is None and bad is None and gpath.suffix == ".fmu":
                 continue
-            entry = {"controller": ctrl, "gains": _shown(gpath), "key": key,
+            entry = {"controller": ctrl, "gains": _display(gpath), "key": key,
                      "design": rec["design"] if rec else gpath.stem, "body": None,
                      "plant": rec["model"] if rec else None, "differences": []}
             entries.append(entry)
@@ -255,7 +240,7 @@ def _analyse(scen, plans) -> dict:
                 vi = info.vars.get(name)
                 d = {"parameter": f"{body}.{name}", "design": dv, "unit": unit}
                 if vi is None or vi.causality != "parameter":
-                    d.update(run=None, where=f"{_shown(inst.fmu)} has no parameter '{name}'")
+                    d.update(run=None, where=f"{_display(inst.fmu)} has no parameter '{name}'")
                     entry["differences"].append(d)
                     continue
                 if vi.vr in given:
@@ -268,7 +253,7 @@ def _analyse(scen, plans) -> dict:
                         run = float(vi.start)
                     except (TypeError, ValueError):
                         run = math.nan
-                    where = f"start value of {_shown(inst.fmu)}"
+                    where = f"start value of {_display(inst.fmu)}"
                 if name in swept:
                     d.update(run=run, where=f"{scen.origin(swept[name].path)}: "
                              f"{swept[name].path}", swept=_sweep_text(scen, swept[name]))
@@ -332,6 +317,15 @@ def problems(scen, plans) -> list:
                 out.append(Problem(file, e["key"], f"{head} {msg}; declare `{KEY}:` for a "
                                    "deliberate robustness study (docs/scenario-format.md)"))
     return out
+
+
+def check(scen, plans) -> None:
+    """Raise :class:`~orchestrator.errors.ScenarioError` with :func:`problems`, if any (every
+    command that trusts a scenario's designs: ``validate``, ``run``, ``export-ssp``)."""
+    found = problems(scen, plans)
+    if found:
+        from .errors import ScenarioError
+        raise ScenarioError(found)
 
 
 def records(scen, plans) -> dict:

@@ -113,8 +113,8 @@ class Diagram:
         # connections, scalar, and which inputs / outputs are connected
         scalar = []
         for cn in scen.connections:
-            se = self._expand(infos[cn.src.instance], cn.src.variable)
-            de = self._expand(infos[cn.dst.instance], cn.dst.variable)
+            se = infos[cn.src.instance].scalars(cn.src.variable)
+            de = infos[cn.dst.instance].scalars(cn.dst.variable)
             scalar += [(cn.src.instance, a, cn.dst.instance, b) for a, b in zip(se, de)]
         conn_in = {(d, b) for _, _, d, b in scalar}
         conn_out = {(s, a) for s, a, _, _ in scalar}
@@ -170,10 +170,6 @@ class Diagram:
                                 "order": order[n], "parameters": params,
                                 "gains": [f"{g} ({len(v)} values)" for g, v in gains.items()],
                                 "inputs": ins, "outputs": outs})
-
-    @staticmethod
-    def _expand(info, var):
-        return [var] if var in info.vars else info.elements(var)
 
     def _order(self, names, infos):
         """Header text per instance, and ``order_text``: the master's evaluation order."""

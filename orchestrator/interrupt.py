@@ -71,6 +71,19 @@ def in_chain(e: BaseException):
     return None
 
 
+def die_with_parent(parent=None, code: int = 1) -> None:
+    """In a forked child: be SIGKILLed when the parent dies (Linux ``PR_SET_PDEATHSIG``;
+    elsewhere the parent's pipes reach EOF instead). With ``parent`` (its pid), exit with
+    ``code`` at once if the parent already died before this took effect."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PDEATHSIG
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        pass
+    if parent is not None and os.getppid() != parent:
+        os._exit(code)
+
+
 def received():
     """The interrupt our handler saw, as an :class:`Interrupted`, or None.
 

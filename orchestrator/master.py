@@ -51,9 +51,6 @@ from .plan import Plan
 
 _STATUS_ERROR = 2          # fmi2Discard and worse stop the run
 _LOGS = fmiapi.LOGS        # instance name -> its last log lines (per process)
-_callbacks = fmiapi.fmi2_callbacks
-_slave = fmiapi.slave
-_SLAVES = fmiapi.SLAVES
 
 
 # --------------------------------------------------------------------------- extraction

@@ -46,6 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
+from models.atomic import atomic_write
+
 from .errors import Problem, ScenarioError
 from .interrupt import deferred
 
@@ -342,9 +344,7 @@ class OutputFolder:
             lines = [json.dumps({"version": _VERSION, **self.key})]
             lines += [json.dumps({"i": i, "metrics": m}, allow_nan=True)
                       for i, m in sorted(self.done.items())]
-            tmp = self.dir / (JOURNAL + ".tmp")
-            tmp.write_text("\n".join(lines) + "\n")
-            os.replace(tmp, self.dir / JOURNAL)
+            atomic_write(self.dir / JOURNAL, "\n".join(lines) + "\n")
             self._journal = open(self.dir / JOURNAL, "a", encoding="utf-8")
 
     def _read_checkpoint(self):

@@ -108,6 +108,11 @@ class ModelInfo:
                 out.append((tuple(int(i) for i in m.group(2).split(",")), n))
         return [n for _, n in sorted(out)]
 
+    def scalars(self, name: str) -> list:
+        """Scalar names of ``name``: itself, or the elements of an array base name (``[]``
+        when it is neither)."""
+        return [name] if name in self.vars else self.elements(name)
+
     def closest(self, name: str) -> str:
         """``" (did you mean 'x'?)"`` for the nearest variable name, or ``""``."""
         bases = set(self.vars) | {_ELEM_RE.match(n).group(1) for n in self.vars
@@ -304,9 +309,7 @@ class _Resolver:
         info = infos.get(ref.instance)
         if info is None:
             return None
-        if ref.variable in info.vars:
-            return [ref.variable]
-        el = info.elements(ref.variable)
+        el = info.scalars(ref.variable)
         if el:
             return el
         self.add(path, f"'{ref}': {Path(info.path).name} has no variable '{ref.variable}'"

@@ -24,6 +24,7 @@ from pathlib import Path
 from . import fmiapi
 from .errors import Problem
 from .plan import Plan, model_info
+from .scenario import fmu_key
 
 _STATUS_ERROR = 2
 
@@ -99,12 +100,6 @@ def _binary_problem(spec) -> str | None:
     return None
 
 
-def _fmu_key(scen, case: str, instance: str) -> str:
-    """Key path naming an instance's FMU in a case (a case may swap it)."""
-    swapped = f"cases.{case}.instances.{instance}"
-    return swapped + ".fmu" if swapped in (scen.origins or {}) else f"instances.{instance}.fmu"
-
-
 def check_parameters(scen, plans) -> list:
     """Set each case's parameters in a throw-away instance of every FMU; collect refusals.
 
@@ -132,7 +127,7 @@ def check_parameters(scen, plans) -> list:
                                       ("bool", plan.bool_params[k])):
                 entries += [(kind, int(vr), val.item()) for vr, val in zip(vrs, vals)]
             mkey = (str(spec.fmu), spec.name, spec.model_identifier,
-                    _fmu_key(scen, plan.case, spec.name), tuple(entries), plan.start, plan.stop)
+                    fmu_key(scen, plan.case, spec.name), tuple(entries), plan.start, plan.stop)
             if mkey in memo:
                 for fk in memo[mkey]:
                     found[fk].append(plan.case)
@@ -153,7 +148,7 @@ def check_parameters(scen, plans) -> list:
                                           f"{Path(spec.fmu).name}:")
                     why = f"{spec.model_identifier}'s binary cannot be used: {text}"
             if why is not None:
-                add((_fmu_key(scen, plan.case, spec.name), f"{why} ({{cases}})"))
+                add((fmu_key(scen, plan.case, spec.name), f"{why} ({{cases}})"))
                 continue
             try:
                 for kind, vr, val in entries:

@@ -27,6 +27,8 @@ import sys
 import threading
 import traceback
 
+from .interrupt import SIGNALS, die_with_parent
+
 #: Seconds between checks that the parent process is still alive.
 _POLL = 0.5
 
@@ -46,15 +48,6 @@ def _jobs(conn, ppid):
         if not data:                   # end marker
             return
         yield data
-
-
-def _die_with_parent():
-    """Linux: SIGKILL this process when its parent dies (elsewhere: the pipe's EOF)."""
-    try:
-        import ctypes
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PDEATHSIG
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        pass
 
 
 def _imports():
@@ -161,7 +154,7 @@ def _main_loop(conn, ppid):
             try:
                 signal.signal(signal.SIGTERM, signal.SIG_DFL)
                 signal.pthread_sigmask(signal.SIG_SETMASK, old)
-                _die_with_parent()
+                die_with_parent()
                 conn.close()
                 a.close()
                 _helper_loop(b, os.getppid())
@@ -375,7 +368,7 @@ def start():
     # SIGINT/SIGTERM held around the fork, so that the child ignores them before it can
     # receive one; an interrupt already pending in Python when it forks is raised in the child
     # too: any exception in the child ends it here (checked by pid, whatever line it hit)
-    sigs = {signal.SIGINT, signal.SIGTERM}
+    sigs = set(SIGNALS)
     old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
     pid = -1
     try:
@@ -400,9 +393,7 @@ def _child(parent, child, ppid, mask):
         signal.signal(signal.SIGINT, signal.SIG_IGN)    # the parent handles Ctrl-C
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        _die_with_parent()             # the command ended (even by a signal): so do we
-        if os.getppid() != ppid:
-            os._exit(0)
+        die_with_parent(ppid, code=0)  # the command ended (even by a signal): so do we
         parent.close()
         # never hold the caller's terminal or pipes (a caller capturing our output waits for
         # them to close); errors are reported through the connection

@@ -594,7 +594,6 @@ def sweep_figure(sweep_name, sweep_unit, cases, variables, index="gbt4970_pulse"
             failed = [x for x, m in zip(xs, mets) if m is None]
             if failed:
                 mark_failed(ax, failed, line.get_color())
-                any_failed = True
             # sweep points where this run exceeded any validity limit: ringed
             bad = [i for i, m in enumerate(mets) if m is not None and violations(m)]
             if bad:

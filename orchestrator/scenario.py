@@ -227,6 +227,12 @@ def _display(p) -> str:
         return str(p)
 
 
+def fmu_key(scen, case: str, instance: str) -> str:
+    """Key path naming an instance's FMU in a case (a case may swap it)."""
+    swapped = f"cases.{case}.instances.{instance}"
+    return swapped + ".fmu" if swapped in (scen.origins or {}) else f"instances.{instance}.fmu"
+
+
 def _is_file(p) -> bool:
     """``Path(p).is_file()``, False for a name the system cannot even look up (too long)."""
     try:

@@ -101,12 +101,6 @@ class SystemDescription:
     gs_order: tuple
 
 
-def _expand(info, var: str) -> list:
-    if var in info.vars:
-        return [var]
-    return info.elements(var)
-
-
 def describe(scenario, case=None, sweep_value=None) -> SystemDescription:
     """Resolve one case of a scenario into a :class:`SystemDescription`.
 
@@ -135,10 +129,8 @@ def describe(scenario, case=None, sweep_value=None) -> SystemDescription:
     scen, plans = validate(scenario)
     # the gains against the body they drive, as `validate` checks them (an SSP of a
     # mismatched design would carry the trap to another tool)
-    from .designcheck import problems as design_problems
-    mismatched = design_problems(scen, plans)
-    if mismatched:
-        raise ScenarioError(mismatched)
+    from .designcheck import check as check_designs
+    check_designs(scen, plans)
     f = str(scen.path)
     plan = case_plan(scen, plans, case)
     case = plan.case
@@ -163,15 +155,15 @@ def describe(scenario, case=None, sweep_value=None) -> SystemDescription:
     conns = []
     connectors: dict = {i.name: {} for i in plan.instances}
     for cn in scen.connections:
-        sn = _expand(infos[cn.src.instance], cn.src.variable)
-        dn = _expand(infos[cn.dst.instance], cn.dst.variable)
+        sn = infos[cn.src.instance].scalars(cn.src.variable)
+        dn = infos[cn.dst.instance].scalars(cn.dst.variable)
         for a, b in zip(sn, dn):
             conns.append((cn.src.instance, a, cn.dst.instance, b))
             connectors[cn.src.instance][a] = "output"
             connectors[cn.dst.instance][b] = "input"
     record = []
     for r in scen.record:
-        for n in _expand(infos[r.instance], r.variable):
+        for n in infos[r.instance].scalars(r.variable):
             record.append((r.instance, n))
             if infos[r.instance].vars[n].causality == "output":
                 connectors[r.instance].setdefault(n, "output")

@@ -30,7 +30,6 @@ cluster's workers finish their chunk there.
 from __future__ import annotations
 
 import collections
-import ctypes
 import os
 import resource
 import signal
@@ -38,7 +37,7 @@ import time
 from multiprocessing.connection import Pipe, wait
 
 from .errors import RunFailure, SimulationError
-from .interrupt import deferred
+from .interrupt import SIGNALS, deferred, die_with_parent
 from .master import _unzip, default_loop, run
 from .results import csv_text, metrics
 
@@ -137,8 +136,8 @@ def run_many(plans, jobs=None, progress=True, keep_series=False, decimate=1, des
         Also format each run's (decimated) series as the text of its time-series CSV
         (:func:`orchestrator.results.csv_text`) in the worker that ran it, so that the
         formatting (about 0.6 us per value, the larger part of writing a run's results) is
-        spread over the workers instead of done by this process alone; the series is then
-        ``(time, values, text)``.
+        spread over the workers instead of done by this process alone; implies
+        ``keep_series``, and the series is then ``(time, values, text)``.
 
     Returns
     -------
@@ -219,18 +218,7 @@ def _bar(total, desc, progress, initial=0):
 
 
 # --------------------------------------------------------------------------- local pool
-_PR_SET_PDEATHSIG = 1
-_SIGNALS = {signal.SIGINT, signal.SIGTERM}
-
-
-def _die_with_parent(parent: int) -> None:
-    """Linux: SIGKILL this process when its parent dies (elsewhere: rely on the pipe's EOF)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        pass
-    if os.getppid() != parent:      # the parent died before prctl took effect
-        os._exit(1)
+_SIGNALS = set(SIGNALS)
 
 
 def _worker(conn, others, tasks, parent):
@@ -240,7 +228,7 @@ def _worker(conn, others, tasks, parent):
         signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides; it kills us
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
-        _die_with_parent(parent)
+        die_with_parent(parent)
         for c in others:          # other workers' pipe ends: their EOF must not wait for us
             c.close()
         while True:

@@ -146,9 +146,10 @@ def main(argv=None) -> int:
     ap.add_argument("--fmu-dir", default="fmus", help="output folder for Controller_<design>.fmu")
     ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
     a = ap.parse_args(argv)
+    from synthesis.spec import SOLVERS
     solver = a.solver.upper()
-    if solver not in ("CLARABEL", "SCS"):
-        print(f"error: unknown solver '{a.solver}' (choose CLARABEL or SCS)", file=sys.stderr)
+    if solver not in SOLVERS:
+        print(f"error: unknown solver '{a.solver}' (choose {' or '.join(SOLVERS)})", file=sys.stderr)
         return EXIT_INPUT
     if a.design == "all":
         names = sorted(designs)

@@ -135,10 +135,9 @@ def build_controller_fmu(result: DesignResult, out_dir="fmus") -> Path:
     pathlib.Path
         Path of the FMU written by ``models.build.build_fmu``.
     """
-    from models.build import build_fmu
+    from models.build import build_fmu, design_record
     params = result.controller_parameters or controller_parameters(result.K)
-    record = {"design": result.name, "plant": result.plant,
-              "spec": (result.spec or {}).get("file")}
     return build_fmu("Controller", out_dir=out_dir, identifier=f"Controller_{result.name}",
                      start_overrides=params,
-                     resources={"design.json": (json.dumps(_jsonable(record), indent=2) + "\n").encode()})
+                     resources=design_record(result.name, _jsonable(result.plant),
+                                             (result.spec or {}).get("file")))

@@ -746,7 +746,7 @@ def design_refined(solver="CLARABEL", plant=None, name="seed000_refined", bump=N
              f"GB/T bump every {CHECK_STEP_KMH} km/h: max |travel| <= z_max {z_max} m",
              max_travel=float(z_m.max()), max_travel_over_limit=float(z_d.max()),
              speed_kmh=float(vd[np.argmax(z_d)]))
-    act, pas = s0.simulate_sweep(plant, K, dq), s0.simulate_sweep(plant, np.zeros_like(K), dq)
+    act, pas = s0.simulate_sweep(plant, K, dq), s0._passive_cached(plant, dq)   # certify's passive
     worst = {k: float(np.max(act[k] / pas[k])) for k in ("body_acc", "pitch_acc")}
     cert.add("sim_sweep_every_speed", all(v <= 1.0 - speed_floor for v in worst.values()),
              f"GB/T sweep: at every speed, body and pitch peak <= (1 - {speed_floor:g}) x passive",
