@@ -24,6 +24,7 @@ import os
 import signal
 import sys
 import threading
+import time
 
 #: Signals handled as an interrupt.
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -102,15 +103,40 @@ def signal_name(e: BaseException) -> str:
 _CALLBACKS: set = set()   # code objects of functions called from C
 
 
+#: seconds after which an interrupt that arrived inside a callback is sent again
+RESEND_S = 0.002
+
+
 def callback(func):
     """Mark ``func`` as called from C (a ctypes callback such as the FMU logger).
 
-    An exception raised inside a ctypes callback is printed and dropped by ctypes, so an
-    interrupt arriving there is not raised but sent again: it is raised once the callback has
-    returned, in the Python code that made the FMI call.
+    An exception raised inside a ctypes callback, or inside a function it calls, is printed
+    ("Exception ignored on calling ctypes callback function") and dropped by ctypes, so an
+    interrupt arriving there is not raised but sent again a moment later (:data:`RESEND_S`,
+    from a helper thread), until it arrives outside every callback: it is then raised in the
+    Python code that made the FMI call. (Sending it again from the handler itself would not
+    do: ``signal.raise_signal`` and ``os.kill`` run the handler again at once, still inside
+    the callback.)
     """
     _CALLBACKS.add(func.__code__)
     return func
+
+
+def _in_callback(frame) -> bool:
+    """Is ``frame``, or any frame it was called from, a :func:`callback`?"""
+    while frame is not None:
+        if frame.f_code in _CALLBACKS:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _send_later(signum) -> None:
+    def send():
+        time.sleep(RESEND_S)
+        if signal.getsignal(signum) is _handler:    # still ours (not restored meanwhile)
+            os.kill(os.getpid(), signum)
+    threading.Thread(target=send, name="orchestrator-resend", daemon=True).start()
 
 
 def _handler(signum, frame):
@@ -121,8 +147,8 @@ def _handler(signum, frame):
         if _PENDING is None:
             _PENDING = signum
         return
-    if frame is not None and frame.f_code in _CALLBACKS:
-        signal.raise_signal(signum)      # handled again after the next bytecodes
+    if _in_callback(frame):
+        _send_later(signum)              # raised once the callback has returned
         return
     if _OURS:
         # the first signal interrupts; the clean-up it starts is not cut short by more
