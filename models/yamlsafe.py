@@ -92,7 +92,7 @@ _StrictLoader.add_constructor("tag:yaml.org,2002:map", _StrictLoader.construct_y
 
 
 def read_yaml(path, max_bytes: int = MAX_BYTES, aliases: bool = False,
-              max_depth: int = MAX_DEPTH):
+              max_depth: int = MAX_DEPTH, with_bytes: bool = False):
     """Parse a YAML file into Python data, refusing hostile input with a clear message.
 
     Parameters
@@ -104,11 +104,13 @@ def read_yaml(path, max_bytes: int = MAX_BYTES, aliases: bool = False,
         Accept anchors and aliases (shared nodes; never expanded into copies here).
     max_depth : int
         Deepest nesting of mappings and sequences accepted.
+    with_bytes : bool
+        Also return the bytes that were parsed (to hash exactly what was read).
 
     Returns
     -------
-    object
-        The parsed document (``None`` for an empty file).
+    object or (object, bytes)
+        The parsed document (``None`` for an empty file); with ``with_bytes``, and its bytes.
 
     Raises
     ------
@@ -134,7 +136,8 @@ def read_yaml(path, max_bytes: int = MAX_BYTES, aliases: bool = False,
     loader_cls = type("_L", (_StrictLoader,), {"allow_aliases": aliases, "max_depth": max_depth})
     loader = loader_cls(text)
     try:
-        return loader.get_single_data()
+        doc = loader.get_single_data()
+        return (doc, raw) if with_bytes else doc
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         loc = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"

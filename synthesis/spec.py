@@ -390,12 +390,11 @@ def load_spec(path) -> DesignSpec:
     path = Path(path)
     shown = display_path(path)
     try:
-        raw = read_yaml(path)
+        raw, data = read_yaml(path, with_bytes=True)   # data: hashed into the gains record
     except YamlError as e:
         raise SpecError(shown, [("", str(e).split(": ", 1)[1] if ": " in str(e) else str(e))]) from None
     if not isinstance(raw, dict):
         raise SpecError(shown, [("", f"the top level must be a mapping, got {type(raw).__name__}")])
-    data = path.read_bytes()
     ck = _Checker()
     ck.mapping(raw, "", _TOP, ("name", "plant", "method", "constraints"))
     name = raw.get("name", path.stem)

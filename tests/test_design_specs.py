@@ -202,6 +202,17 @@ def test_safe_reader_keeps_yaml12_floats_and_refuses_aliases(tmp_path):
     assert read_yaml(f, aliases=True) == {"a": 1, "b": 1}
 
 
+def test_spec_hash_is_of_the_bytes_that_were_parsed(tmp_path):
+    import hashlib
+    from synthesis.spec import load_spec
+    src = (ROOT / "synthesis" / "designs" / "seed001_ff_sof.yaml").read_bytes() + b"# \xc3\xa9\n"
+    f = tmp_path / "seed001_ff_sof.yaml"
+    f.write_bytes(src)
+    doc, raw = read_yaml(f, with_bytes=True)
+    assert raw == src and doc["name"] == "seed001_ff_sof"
+    assert load_spec(f).sha256 == hashlib.sha256(src).hexdigest()
+
+
 def test_missing_spec_file_without_traceback(tmp_path):
     r = subprocess.run([sys.executable, "-m", "synthesis", "design", str(tmp_path / "no.yaml")],
                        cwd=ROOT, capture_output=True, text=True)
