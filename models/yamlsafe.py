@@ -12,7 +12,12 @@ and the orchestrator can share it without importing each other. Every failure is
 * nesting deeper than ``max_depth`` (default 64) levels.
 
 Numbers such as ``1e-4`` and ``1.0e9`` are floats (YAML 1.2; PyYAML's YAML 1.1 resolver reads
-them as strings).
+them as strings), and date-like scalars (``2024-01-01``) stay text (YAML 1.2 has no timestamps).
+
+The scenario loader (:mod:`orchestrator.yamlfile`) reads its files with the same first step
+(:func:`read_text`), the same implicit resolvers (:class:`Loader`) and the same syntax-error
+message (:func:`syntax_error`); it accepts aliases (with a limit on their expansion) and
+reports every problem instead of the first.
 """
 from __future__ import annotations
 
@@ -21,20 +26,40 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["YamlError", "Loader", "read_yaml", "MAX_BYTES", "MAX_DEPTH"]
+__all__ = ["YamlError", "Loader", "read_yaml", "read_text", "syntax_error", "line_col",
+           "MAX_BYTES", "MAX_DEPTH"]
 
 MAX_BYTES = 1 << 20
 MAX_DEPTH = 64
 
 
 class YamlError(ValueError):
-    """The file cannot be read as a safe YAML mapping; the message names the file."""
+    """The file cannot be read as a safe YAML mapping: ``"<path>: <what>"``.
+
+    Attributes
+    ----------
+    path : str
+        The file as given.
+    what : str
+        What is wrong, without the file name.
+    """
+
+    def __init__(self, path, what: str):
+        self.path, self.what = str(path), what
+        super().__init__(f"{path}: {what}")
+
+
+_TS = "tag:yaml.org,2002:timestamp"
 
 
 class Loader(yaml.SafeLoader):
-    """SafeLoader that also reads YAML 1.2 floats such as ``1e-4`` and ``1.0e9``."""
+    """SafeLoader reading YAML 1.2 floats such as ``1e-4`` and ``1.0e9``, and date-like
+    scalars as text."""
 
 
+Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != _TS]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
@@ -91,6 +116,66 @@ class _StrictLoader(Loader):
 _StrictLoader.add_constructor("tag:yaml.org,2002:map", _StrictLoader.construct_yaml_map)
 
 
+def line_col(data: bytes, pos: int) -> str:
+    """``"line L, column C"`` (1-based) of byte offset ``pos`` in ``data``."""
+    line = data.count(b"\n", 0, pos) + 1
+    col = pos - (data.rfind(b"\n", 0, pos) + 1) + 1
+    return f"line {line}, column {col}"
+
+
+def read_text(path, max_bytes: int = MAX_BYTES, limit_of: str = "this kind of file"):
+    """The text of a user's file: at most ``max_bytes`` bytes, UTF-8.
+
+    Parameters
+    ----------
+    path : str or Path
+    max_bytes : int
+        Largest file accepted (read no further than one byte past it).
+    limit_of : str
+        What the limit is for, in the message (``"a scenario file"``).
+
+    Returns
+    -------
+    (str, bytes)
+        The text and the bytes it was decoded from.
+
+    Raises
+    ------
+    YamlError
+        Unreadable, a folder, too large, or not UTF-8 (the first bad byte by line and column).
+    """
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(max_bytes + 1)
+    except IsADirectoryError:
+        raise YamlError(p, "is a folder, not a file") from None
+    except OSError as e:
+        raise YamlError(p, f"cannot read the file ({e.strerror})") from None
+    if len(raw) > max_bytes:
+        raise YamlError(p, f"the file is larger than {max_bytes:,} bytes, the limit for "
+                        f"{limit_of}; not read")
+    try:
+        return raw.decode("utf-8"), raw
+    except UnicodeDecodeError as e:
+        raise YamlError(p, f"not UTF-8 text: byte 0x{raw[e.start]:02x} at "
+                        f"{line_col(raw, e.start)} (save the file as UTF-8)") from None
+
+
+def syntax_error(e: yaml.YAMLError, text: str) -> str:
+    """``"YAML syntax error at line L, column C: <problem>"`` for a parser error on ``text``."""
+    mark = getattr(e, "problem_mark", None)
+    if mark is None and isinstance(e, yaml.reader.ReaderError):
+        loc = line_col(text.encode("utf-8", "replace"),
+                       len(text[:e.position].encode("utf-8", "replace")))
+        c = e.character if isinstance(e.character, int) else ord(str(e.character)[:1] or "?")
+        what = f"character U+{c:04X} is not allowed in YAML"
+    else:
+        loc = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
+        what = getattr(e, "problem", None) or str(e)
+    return f"YAML syntax error at {loc}: {what}"
+
+
 def read_yaml(path, max_bytes: int = MAX_BYTES, aliases: bool = False,
               max_depth: int = MAX_DEPTH, with_bytes: bool = False):
     """Parse a YAML file into Python data, refusing hostile input with a clear message.
@@ -119,31 +204,15 @@ def read_yaml(path, max_bytes: int = MAX_BYTES, aliases: bool = False,
         column, alias, duplicate key, too deep).
     """
     p = Path(path)
-    try:
-        with open(p, "rb") as f:
-            raw = f.read(max_bytes + 1)
-    except IsADirectoryError:
-        raise YamlError(f"{p}: is a folder, not a file") from None
-    except OSError as e:
-        raise YamlError(f"{p}: cannot read the file ({e.strerror})") from None
-    if len(raw) > max_bytes:
-        raise YamlError(f"{p}: larger than {max_bytes} bytes; not read")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise YamlError(f"{p}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}); "
-                        "save the file as UTF-8") from None
+    text, raw = read_text(p, max_bytes, "this file")
     loader_cls = type("_L", (_StrictLoader,), {"allow_aliases": aliases, "max_depth": max_depth})
     loader = loader_cls(text)
     try:
         doc = loader.get_single_data()
         return (doc, raw) if with_bytes else doc
     except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        loc = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
-        what = getattr(e, "problem", None) or str(e)
-        raise YamlError(f"{p}: YAML error at {loc}: {what}") from None
+        raise YamlError(p, syntax_error(e, text)) from None
     except RecursionError:
-        raise YamlError(f"{p}: nesting too deep to read") from None
+        raise YamlError(p, "nesting too deep to read") from None
     finally:
         loader.dispose()

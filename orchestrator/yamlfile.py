@@ -22,6 +22,7 @@ from __future__ import annotations
 import yaml
 
 from models.yamlsafe import Loader as _SpecLoader
+from models.yamlsafe import YamlError, read_text, syntax_error
 
 from .errors import Problem
 
@@ -34,7 +35,6 @@ MAX_NODES = 1_000_000
 #: Integers must fit a signed 64-bit integer (FMI 2.0 Integer is 32 bits; the plan checks that).
 INT_MAX = 2**63 - 1
 
-_TS = "tag:yaml.org,2002:timestamp"
 _INT = "tag:yaml.org,2002:int"
 
 
@@ -44,28 +44,18 @@ _Safe = yaml.CSafeLoader if getattr(yaml, "__with_libyaml__", False) else yaml.S
 
 
 class Loader(_Safe):
-    """Safe loader reading YAML 1.2 floats such as ``1e-4`` and ``1.0e9``.
-
-    The implicit resolvers are those of :class:`models.yamlsafe.Loader` (the design specs'),
-    except that date-like scalars (``2024-01-01``) stay text, as in YAML 1.2.
-    """
+    """Safe loader reading YAML 1.2 floats such as ``1e-4`` and ``1.0e9``, and date-like
+    scalars (``2024-01-01``) as text: the implicit resolvers of :class:`models.yamlsafe.Loader`
+    (the design specs')."""
 
 
-Loader.yaml_implicit_resolvers = {
-    k: [(tag, rx) for tag, rx in v if tag != _TS]
-    for k, v in _SpecLoader.yaml_implicit_resolvers.items()}
+Loader.yaml_implicit_resolvers = {k: list(v) for k, v in _SpecLoader.yaml_implicit_resolvers.items()}
 
 
 def _short(text: str, n: int = 40) -> str:
     if len(text) <= n:
         return text
     return f"{text[:n // 2]}...{text[-n // 2:]} ({len(text)} characters)"
-
-
-def _line_col(data: bytes, pos: int) -> str:
-    line = data.count(b"\n", 0, pos) + 1
-    col = pos - (data.rfind(b"\n", 0, pos) + 1) + 1
-    return f"line {line}, column {col}"
 
 
 class _Frame:
@@ -240,20 +230,9 @@ def read(path, shown: str, problems: list):
     dict or None
     """
     try:
-        with open(path, "rb") as f:
-            data = f.read(MAX_BYTES + 1)
-    except OSError as e:
-        problems.append(Problem(shown, "", f"cannot read the file ({e.strerror})"))
-        return None
-    if len(data) > MAX_BYTES:
-        problems.append(Problem(shown, "", f"the file is larger than {MAX_BYTES:,} bytes, the "
-                                "limit for a scenario file"))
-        return None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        problems.append(Problem(shown, "", f"not UTF-8 text: byte 0x{data[e.start]:02x} at "
-                                f"{_line_col(data, e.start)} (save the file as UTF-8)"))
+        text, _ = read_text(path, MAX_BYTES, "a scenario file")
+    except YamlError as e:
+        problems.append(Problem(shown, "", e.what))
         return None
     n = len(problems)
     _scan(text, shown, problems)
@@ -262,16 +241,7 @@ def read(path, shown: str, problems: list):
     try:
         doc = yaml.load(text, Loader=Loader)  # noqa: S506 - safe loader subclass
     except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        if mark is None and isinstance(e, yaml.reader.ReaderError):
-            loc = _line_col(text.encode("utf-8", "replace"),
-                            len(text[:e.position].encode("utf-8", "replace")))
-            c = e.character if isinstance(e.character, int) else ord(str(e.character)[:1] or "?")
-            what = f"character U+{c:04X} is not allowed in YAML"
-        else:
-            loc = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
-            what = getattr(e, "problem", None) or str(e)
-        problems.append(Problem(shown, "", f"YAML syntax error at {loc}: {what}"))
+        problems.append(Problem(shown, "", syntax_error(e, text)))
         return None
     except (ValueError, TypeError, OverflowError, RecursionError) as e:   # defensive
         problems.append(Problem(shown, "", f"cannot read the YAML ({type(e).__name__}: {e})"))

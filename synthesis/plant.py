@@ -34,7 +34,17 @@ import numpy as np
 from models.declarations import DeclarationError, load
 
 __all__ = ["LTIPlant", "PlantError", "half_car", "quarter_car", "static_tyre_loads",
-           "LINEAR_PARAMETERS", "plant_record"]
+           "LINEAR_PARAMETERS", "plant_record", "PAPER_MEASUREMENTS", "measured_indices"]
+
+#: seed 001 eq. (33): the quarter car outputs its static output feedback measures,
+#: y = [x[1], x[2], x[4]] (suspension travel z_s - z_u, body velocity, wheel velocity)
+PAPER_MEASUREMENTS = ("x[1]", "x[2]", "x[4]")
+
+
+def measured_indices(names) -> tuple:
+    """``("x[1]", "x[4]")`` -> ``(0, 3)``: zero-based rows of ``x`` for :func:`quarter_car`."""
+    return tuple(int(m[2:-1]) - 1 for m in names)
+
 
 #: the parameters of each block that enter its linear design model (the others -- tyre
 #: contact, bump stops -- only change the nonlinear FMU, docs/nonlinear.md)
@@ -289,7 +299,7 @@ def half_car(params: dict | None = None, z1_max: float = 0.1, z2_max: float = 0.
 
 
 def quarter_car(params: dict | None = None, u_max: float = 1500.0, tyre_load_max: float = 1.0,
-                measured=(0, 1, 3)) -> LTIPlant:
+                measured=measured_indices(PAPER_MEASUREMENTS)) -> LTIPlant:
     """Seed 001 quarter car, eq. (31), linear model with normalized input ``u = F/u_max``.
 
     Parameters

@@ -24,7 +24,8 @@ from models.declarations import DeclarationError, load
 from models.units import choices, convert, load_units
 from models.yamlsafe import YamlError, read_yaml
 from synthesis.methods import METHODS, design_function
-from synthesis.plant import LINEAR_PARAMETERS, half_car, plant_record, quarter_car
+from synthesis.plant import (LINEAR_PARAMETERS, PAPER_MEASUREMENTS, half_car, measured_indices,
+                             plant_record, quarter_car)
 
 __all__ = ["SpecError", "DesignSpec", "load_spec", "build_plant", "run_spec", "spec_files",
            "registry", "SPEC_DIR", "SOLVERS", "MAX_SIM_SECONDS"]
@@ -327,7 +328,9 @@ def _certificate(ck: _Checker, raw, model: str, params: dict) -> dict:
 def _method(ck: _Checker, raw, model: str):
     m = raw if isinstance(raw, dict) else None
     if m is None:
-        ck.add("method", f"{raw!r}: expected a mapping with 'name' and the method's parameters")
+        if raw is not None:      # a missing method is reported once, as missing
+            ck.add("method", f"{raw!r}: expected a mapping with 'name' and the method's "
+                   "parameters")
         return None, {}
     name = m.get("name")
     if name not in METHODS:
@@ -392,7 +395,7 @@ def load_spec(path) -> DesignSpec:
     try:
         raw, data = read_yaml(path, with_bytes=True)   # data: hashed into the gains record
     except YamlError as e:
-        raise SpecError(shown, [("", str(e).split(": ", 1)[1] if ": " in str(e) else str(e))]) from None
+        raise SpecError(shown, [("", e.what)]) from None
     if not isinstance(raw, dict):
         raise SpecError(shown, [("", f"the top level must be a mapping, got {type(raw).__name__}")])
     ck = _Checker()
@@ -447,7 +450,7 @@ def load_spec(path) -> DesignSpec:
             else:
                 meas = tuple(str(x) for x in v)
     elif meth is not None and meth.sof:
-        meas = ("x[1]", "x[2]", "x[4]")   # seed 001 eq. (33)
+        meas = PAPER_MEASUREMENTS
     # ---- constraints
     constraints = {}
     if model:
@@ -496,7 +499,7 @@ def build_plant(spec: DesignSpec):
     if spec.model == "HalfCar":
         return half_car(spec.parameters, z1_max=c["z1_max"], z2_max=c["z2_max"],
                         F_max=c["F_max"], tyre_load_max=c["tyre_load_max"])
-    meas = [int(m[2:-1]) - 1 for m in (spec.measurements or ("x[1]", "x[2]", "x[4]"))]
+    meas = measured_indices(spec.measurements or PAPER_MEASUREMENTS)
     return quarter_car(spec.parameters, u_max=c["u_max"], tyre_load_max=c["tyre_load_max"],
                        measured=meas)
 

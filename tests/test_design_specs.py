@@ -177,7 +177,7 @@ HOSTILE = [
     ("huge", b"#" * (2 << 20), "larger than"),
     ("deep", b"[" * 5000 + b"]" * 5000, "nesting deeper"),
     ("duplicate key", b"name: a\nname: b\n", "written twice"),
-    ("YAML syntax", b"name: [a\n", "YAML error at line"),
+    ("YAML syntax", b"name: [a\n", "YAML syntax error at line"),
     ("not a mapping", b"- a\n- b\n", "top level must be a mapping"),
 ]
 
@@ -271,3 +271,13 @@ def test_output_feedback_on_other_measurements_is_designed(tmp_path, capsys, mea
     assert g["extra"]["K_e_comparison"] is None
     assert sorted(k for k in g["parameters"] if k.startswith("K[")) == \
         [f"K[1,{j}]" for j in range(1, len(meas) + 1)]
+
+
+def test_missing_method_is_reported_once(tmp_path, capsys):
+    f = tmp_path / "nomethod.yaml"
+    f.write_text("name: nomethod\nplant: {model: QuarterCar}\nconstraints: {actuator_force: 1500}\n")
+    rc = cli.main(["design", str(f), "--gains-dir", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ": method" in ln]
+    assert rc == 2 and len(lines) == 1 and "missing (required)" in lines[0], err
+    assert not (tmp_path / "out").exists()
