@@ -12,7 +12,7 @@ import math
 import re
 import uuid
 import xml.etree.ElementTree as ET
-from dataclasses import asdict, replace
+from dataclasses import asdict
 
 from .declarations import Declaration, DeclarationError, Variable
 from .units import BASE_UNITS, UNITS_FILE, load_units  # noqa: F401 - re-exported (models.build)
@@ -422,6 +422,72 @@ def gen_variables_c(decl: Declaration, fmi_version: int = 2) -> str:
 
 # ----------------------------------------------------------------------------- XML
 
+def _unit_definitions(root, variables, units: dict) -> None:
+    """``<UnitDefinitions>`` of the units ``variables`` use (same schema in FMI 2.0 and 3.0)."""
+    used = []
+    for v in variables:
+        if v.unit is not None and str(v.unit) not in used:
+            used.append(str(v.unit))
+    if not used:
+        return
+    ud = ET.SubElement(root, "UnitDefinitions")
+    for name in sorted(used):
+        u = units[name]
+        ue = ET.SubElement(ud, "Unit", {"name": name})
+        attrs = {k: str(e) for k, e in u["base"].items() if e != 0}
+        if u["factor"] != 1.0:
+            attrs["factor"] = repr(u["factor"])
+        if u["offset"] != 0.0:
+            attrs["offset"] = repr(u["offset"])
+        ET.SubElement(ue, "BaseUnit", attrs)
+        for dsp in u["display"]:
+            da = {"name": dsp["name"], "factor": repr(dsp["factor"])}
+            if dsp["offset"] != 0.0:
+                da["offset"] = repr(dsp["offset"])
+            ET.SubElement(ue, "DisplayUnit", da)
+
+
+def _log_and_experiment(root, decl: Declaration) -> None:
+    """``<LogCategories>`` and ``<DefaultExperiment>`` (same schema in FMI 2.0 and 3.0)."""
+    lc = ET.SubElement(root, "LogCategories")
+    for name, desc in LOG_CATEGORIES:
+        ET.SubElement(lc, "Category", {"name": name, "description": desc})
+    exp = decl.default_experiment
+    de = {}
+    for key, attr in (("start", "startTime"), ("stop", "stopTime"), ("step", "stepSize")):
+        if key in exp:
+            de[attr] = repr(float(exp[key]))
+    ET.SubElement(root, "DefaultExperiment", de)
+
+
+def _variable_attrs(v: Variable) -> dict:
+    """Name, value reference, description, causality, variability and initial of ``v``."""
+    a = {"name": v.name, "valueReference": str(v.vr)}
+    if v.description:
+        a["description"] = v.description
+    a["causality"] = v.causality
+    a["variability"] = v.variability
+    if v.causality == "parameter":
+        a["initial"] = "exact"
+    elif v.causality in ("output", "local"):
+        a["initial"] = "calculated"
+    return a
+
+
+def _type_attrs(v: Variable) -> dict:
+    """Unit, start (parameters and inputs), min and max of ``v``."""
+    a = {}
+    if v.unit is not None:
+        a["unit"] = str(v.unit)
+    if v.causality in ("parameter", "input"):
+        a["start"] = xml_value(v, v.start)
+    if v.min is not None:
+        a["min"] = xml_value(v, v.min)
+    if v.max is not None:
+        a["max"] = xml_value(v, v.max)
+    return a
+
+
 def gen_model_description(decl: Declaration, identifier: str, token: str, units: dict,
                           source_files: list) -> str:
     """The generated ``modelDescription.xml`` (FMI 2.0 Co-Simulation)."""
@@ -444,60 +510,14 @@ def gen_model_description(decl: Declaration, identifier: str, token: str, units:
     sf = ET.SubElement(cs, "SourceFiles")
     for f in source_files:
         ET.SubElement(sf, "File", {"name": f})
-    used = []
-    for v in decl.variables:
-        if v.unit is not None and str(v.unit) not in used:
-            used.append(str(v.unit))
-    if used:
-        ud = ET.SubElement(root, "UnitDefinitions")
-        for name in sorted(used):
-            u = units[name]
-            ue = ET.SubElement(ud, "Unit", {"name": name})
-            attrs = {k: str(e) for k, e in u["base"].items() if e != 0}
-            if u["factor"] != 1.0:
-                attrs["factor"] = repr(u["factor"])
-            if u["offset"] != 0.0:
-                attrs["offset"] = repr(u["offset"])
-            ET.SubElement(ue, "BaseUnit", attrs)
-            for dsp in u["display"]:
-                da = {"name": dsp["name"], "factor": repr(dsp["factor"])}
-                if dsp["offset"] != 0.0:
-                    da["offset"] = repr(dsp["offset"])
-                ET.SubElement(ue, "DisplayUnit", da)
-    lc = ET.SubElement(root, "LogCategories")
-    for name, desc in LOG_CATEGORIES:
-        ET.SubElement(lc, "Category", {"name": name, "description": desc})
-    exp = decl.default_experiment
-    de = {}
-    for key, attr in (("start", "startTime"), ("stop", "stopTime"), ("step", "stepSize")):
-        if key in exp:
-            de[attr] = repr(float(exp[key]))
-    ET.SubElement(root, "DefaultExperiment", de)
+    _unit_definitions(root, decl.variables, units)
+    _log_and_experiment(root, decl)
     mv = ET.SubElement(root, "ModelVariables")
     index = {}
     for i, v in enumerate(decl.variables, start=1):
         index[v.name] = i
-        sa = {"name": v.name, "valueReference": str(v.vr)}
-        if v.description:
-            sa["description"] = v.description
-        sa["causality"] = v.causality
-        sa["variability"] = v.variability
-        has_start = v.causality in ("parameter", "input")
-        if v.causality == "parameter":
-            sa["initial"] = "exact"
-        elif v.causality in ("output", "local"):
-            sa["initial"] = "calculated"
-        se = ET.SubElement(mv, "ScalarVariable", sa)
-        ta = {}
-        if v.unit is not None:
-            ta["unit"] = str(v.unit)
-        if has_start:
-            ta["start"] = xml_value(v, v.start)
-        if v.min is not None:
-            ta["min"] = xml_value(v, v.min)
-        if v.max is not None:
-            ta["max"] = xml_value(v, v.max)
-        ET.SubElement(se, v.type, ta)
+        se = ET.SubElement(mv, "ScalarVariable", _variable_attrs(v))
+        ET.SubElement(se, v.type, _type_attrs(v))
     ms = ET.SubElement(root, "ModelStructure")
     outs = [v for v in decl.variables if v.causality == "output"]
     if outs:
@@ -523,15 +543,13 @@ def gen_model_description_fmi3(decl: Declaration, identifier: str, token: str, u
     description (scalars: ``K[1,2]``; why, ``docs/using-elsewhere.md``), typed ``Float64``,
     ``Int32``, ``Boolean``, plus the independent variable ``time`` (value reference 0).
     ``UnitDefinitions``, ``LogCategories`` and ``DefaultExperiment`` have the same schema in
-    both standards and are taken from :func:`gen_model_description`, so they cannot differ.
+    both standards and are built by the same functions as in :func:`gen_model_description`,
+    as are the variables' attributes, so they cannot differ.
     ``ModelStructure`` names value references instead of indices. No event mode, clocks,
     intermediate update or early return (docs/using-elsewhere.md, "FMI 3.0").
     """
     time = Variable(name="time", base="time", index=(), vr=TIME_VR, type="Real",
                     causality="local", variability="continuous", unit="s", start=0.0)
-    # the FMI 2.0 description of the declaration with `time` added: the units time uses too
-    fmi2 = ET.fromstring(gen_model_description(
-        replace(decl, variables=decl.variables + (time,)), identifier, token, units, []))
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": identifier, "instantiationToken": token,
         "description": decl.description, "generationTool": GENERATION_TOOL,
@@ -552,33 +570,14 @@ def gen_model_description_fmi3(decl: Declaration, identifier: str, token: str, u
         "canReturnEarlyAfterIntermediateUpdate": "false",
         "hasEventMode": "false",
         "providesEvaluateDiscreteStates": "false"})
-    for tag in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
-        el = fmi2.find(tag)
-        if el is not None:
-            root.append(el)
+    _unit_definitions(root, decl.variables + (time,), units)    # with the unit time uses
+    _log_and_experiment(root, decl)
     mv = ET.SubElement(root, "ModelVariables")
     ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(TIME_VR),
                                   "description": "simulation time", "causality": "independent",
                                   "variability": "continuous", "unit": "s"})
     for v in decl.variables:
-        a = {"name": v.name, "valueReference": str(v.vr)}
-        if v.description:
-            a["description"] = v.description
-        a["causality"] = v.causality
-        a["variability"] = v.variability
-        if v.causality == "parameter":
-            a["initial"] = "exact"
-        elif v.causality in ("output", "local"):
-            a["initial"] = "calculated"
-        if v.unit is not None:
-            a["unit"] = str(v.unit)
-        if v.causality in ("parameter", "input"):
-            a["start"] = xml_value(v, v.start)
-        if v.min is not None:
-            a["min"] = xml_value(v, v.min)
-        if v.max is not None:
-            a["max"] = xml_value(v, v.max)
-        ET.SubElement(mv, FMI3_TYPES[v.type], a)
+        ET.SubElement(mv, FMI3_TYPES[v.type], {**_variable_attrs(v), **_type_attrs(v)})
     ms = ET.SubElement(root, "ModelStructure")
     by_name = decl.by_name()
     outs = [v for v in decl.variables if v.causality == "output"]
