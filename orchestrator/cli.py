@@ -40,7 +40,7 @@ def _add_size_limit(p):
 def _parser():
     p = argparse.ArgumentParser(
         prog="python -m orchestrator",
-        description="Co-simulate FMI 2.0 FMUs wired by a YAML scenario "
+        description="Co-simulate FMI 2.0 and 3.0 Co-Simulation FMUs wired by a YAML scenario "
                     "(format: docs/scenario-format.md).",
         epilog=_EPILOG)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")

@@ -17,6 +17,7 @@ import importlib
 import importlib.util
 import sys
 import time
+from pathlib import Path
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 
@@ -62,8 +63,15 @@ def _figures(cert: dict) -> list:
 
 
 def _write(res, gains_dir, fmu_dir, no_fmu):
-    """FMU first, then the gains file: a failed build leaves no gains file behind."""
+    """FMU first, then the gains file: a failed build leaves no gains file behind.
+
+    ``--gains-dir``/``--fmu-dir`` given on the command line are taken from the current folder,
+    as a shell user expects; without them the repository's ``gains/`` and ``fmus/``, where the
+    scenarios look (the library functions take relative paths from the repository root).
+    """
     from synthesis.gains import build_controller_fmu, write_gains
+    gains_dir = "gains" if gains_dir is None else Path(gains_dir).resolve()
+    fmu_dir = "fmus" if fmu_dir is None else Path(fmu_dir).resolve()
     fmu = None if no_fmu else build_controller_fmu(res, fmu_dir)
     return write_gains(res, gains_dir), fmu
 
@@ -78,8 +86,10 @@ def _design(argv) -> int:
                "failure, failed certificate or failed FMU build (nothing written)")
     ap.add_argument("spec", help="design spec YAML file")
     ap.add_argument("--solver", default=None, help="SDP solver: CLARABEL or SCS (default: the spec's)")
-    ap.add_argument("--gains-dir", default="gains", help="output folder for <name>.json")
-    ap.add_argument("--fmu-dir", default="fmus", help="output folder for Controller_<name>.fmu")
+    ap.add_argument("--gains-dir", default=None, help="output folder for <name>.json "
+                    "(default: the repository's gains/)")
+    ap.add_argument("--fmu-dir", default=None, help="output folder for Controller_<name>.fmu "
+                    "(default: the repository's fmus/)")
     ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
     a = ap.parse_args(argv)
     from synthesis.spec import SOLVERS, SpecError, display_path, load_spec, run_spec
@@ -142,8 +152,10 @@ def main(argv=None) -> int:
                + "; 'all' computes every design")
     ap.add_argument("design", help="design name or 'all' (" + ", ".join(sorted(designs)) + ")")
     ap.add_argument("--solver", default="CLARABEL", help="SDP solver: CLARABEL (default) or SCS")
-    ap.add_argument("--gains-dir", default="gains", help="output folder for <design>.json")
-    ap.add_argument("--fmu-dir", default="fmus", help="output folder for Controller_<design>.fmu")
+    ap.add_argument("--gains-dir", default=None, help="output folder for <design>.json "
+                    "(default: the repository's gains/)")
+    ap.add_argument("--fmu-dir", default=None, help="output folder for Controller_<design>.fmu "
+                    "(default: the repository's fmus/)")
     ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
     a = ap.parse_args(argv)
     from synthesis.spec import SOLVERS

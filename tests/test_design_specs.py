@@ -11,6 +11,7 @@ end to end in ``tests/test_design_your_own.py``.
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -281,3 +282,19 @@ def test_missing_method_is_reported_once(tmp_path, capsys):
     lines = [ln for ln in err.splitlines() if ": method" in ln]
     assert rc == 2 and len(lines) == 1 and "missing (required)" in lines[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_output_folders_given_on_the_command_line_are_taken_from_the_current_folder(tmp_path):
+    # a user in their own project folder: `--gains-dir g` means ./g, not <repository>/g
+    spec = tmp_path / "spec.yaml"
+    spec.write_text((ROOT / "synthesis" / "designs" / "seed001_full_sf.yaml").read_text()
+                    .replace("name: seed001_full_sf", "name: cwd_check"))
+    r = subprocess.run([sys.executable, "-m", "synthesis", "design", "spec.yaml",
+                        "--gains-dir", "g", "--fmu-dir", "f"], cwd=tmp_path,
+                       capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "g" / "cwd_check.json").is_file()
+    assert (tmp_path / "f" / "Controller_cwd_check.fmu").is_file()
+    assert not (ROOT / "g").exists() and not (ROOT / "f").exists()
+    assert "gains: g/cwd_check.json" in r.stdout   # shown from the current folder
