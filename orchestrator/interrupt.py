@@ -31,6 +31,7 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 _DEPTH = 0            # nesting of deferred() blocks (main thread)
 _PENDING = None       # a signal received inside a deferred() block
+_RESENT = None        # a signal received inside a callback, sent again but not yet raised
 _RECEIVED = None      # the first signal our handler saw in this process (see received())
 
 
@@ -140,7 +141,7 @@ def _send_later(signum) -> None:
 
 
 def _handler(signum, frame):
-    global _PENDING, _RECEIVED
+    global _PENDING, _RECEIVED, _RESENT
     if _RECEIVED is None:
         _RECEIVED = int(signum)
     if _DEPTH:
@@ -148,8 +149,10 @@ def _handler(signum, frame):
             _PENDING = signum
         return
     if _in_callback(frame):
+        _RESENT = signum
         _send_later(signum)              # raised once the callback has returned
         return
+    _RESENT = None
     if _OURS:
         # the first signal interrupts; the clean-up it starts is not cut short by more
         for s in SIGNALS:
@@ -219,11 +222,11 @@ def handled():
     The previous handlers and wakeup fd are restored at the end (for callers that run
     :func:`orchestrator.cli.main` in-process). Outside the main thread: a no-op.
     """
-    global _OURS, _RECEIVED
+    global _OURS, _RECEIVED, _RESENT
     if not _main_thread():
         yield
         return
-    _RECEIVED = None          # a new command (cli.main may run in-process more than once)
+    _RECEIVED = _RESENT = None   # a new command (cli.main may run in-process more than once)
     old = {s: signal.getsignal(s) for s in SIGNALS}
     r, w = os.pipe()
     os.set_blocking(w, False)
@@ -250,3 +253,8 @@ def handled():
             master = sys.modules.get("orchestrator.master")
             if master is not None:
                 master.request_abort(False)
+        if _RESENT is not None:
+            # arrived in a callback of the block's last FMI calls and not raised before the
+            # block ended (the handlers are restored now, so it is not sent again): raise it
+            signum, _RESENT = _RESENT, None
+            raise Interrupted(signum)

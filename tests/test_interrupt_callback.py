@@ -74,3 +74,15 @@ def test_interrupt_outside_callbacks_is_raised_at_once():
         with pytest.raises(interrupt.Interrupted):
             os.kill(os.getpid(), signal.SIGINT)
             raise AssertionError("not interrupted at once")      # pragma: no cover
+
+
+def test_interrupt_in_the_last_callback_of_the_block_is_raised_when_it_ends(monkeypatch):
+    # the signal lands in a callback of the command's last FMI call: the block ends before the
+    # interrupt is sent again; it must still come out (exit 130), once, and not after the
+    # handlers were restored (a KeyboardInterrupt later in the caller)
+    monkeypatch.setattr(interrupt, "RESEND_S", 0.5)
+    with pytest.raises(interrupt.Interrupted) as e:
+        with interrupt.handled():
+            assert _sort_through_c(_cmp_direct) == [1, 2]
+    assert e.value.signum == signal.SIGINT
+    time.sleep(0.8)          # the helper thread wakes up, finds the handlers restored, sends nothing
