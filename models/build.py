@@ -234,13 +234,19 @@ def load_gains(path) -> dict:
     BuildError
         Unreadable file, invalid JSON, no ``"parameters"`` object.
     """
+    from .yamlsafe import YamlError, read_text
     p = Path(path)
     try:
-        data = json.loads(p.read_text())
-    except OSError as e:
-        raise BuildError(f"{p}: cannot read gains file ({e.strerror})") from None
+        text, _ = read_text(p, 16 * 2**20, "a gains file")
+        data = json.loads(text)
+    except YamlError as e:
+        what = e.what.removeprefix("cannot read the file ")    # "(No such file or directory)"
+        raise BuildError(f"{p}: cannot read gains file" + (f" {what}" if what.startswith("(")
+                                                            else f": {what}")) from None
     except json.JSONDecodeError as e:
         raise BuildError(f"{p}: invalid JSON: {e}") from None
+    except (RecursionError, ValueError) as e:     # nesting too deep, numbers too long
+        raise BuildError(f"{p}: cannot read gains file as JSON ({type(e).__name__})") from None
     if not isinstance(data, dict) or not isinstance(data.get("parameters"), dict):
         raise BuildError(f"{p}: gains file must contain a \"parameters\" object ({{\"K[1,1]\": ..., ...}})")
     return dict(data["parameters"])

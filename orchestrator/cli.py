@@ -34,7 +34,8 @@ def _add_size_limit(p):
                    metavar="NAME=VALUE",
                    help="raise a size limit checked during validation (repeatable): runs=N "
                    "(cases x sweep points, default 1e5), steps=N (macro steps over all runs, "
-                   "default 1e9), memory=SIZE (recorded data held at once, default 4GiB)")
+                   "default 1e9), memory=SIZE (recorded data held at once, default 4GiB), fmu=SIZE "
+                   "(what one FMU unpacks to, default 2GiB)")
 
 
 def _parser():

@@ -27,6 +27,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from models.yamlsafe import YamlError, read_text
+
 from . import limits as _lim
 from . import schema as _schema
 from . import size as _size
@@ -524,18 +526,10 @@ def read_gains(path: str, keypath: str, ck: _Checker) -> dict:
                "the controller designs)")
         return {}
     try:
-        with open(p, "rb") as f:
-            raw = f.read(yamlfile.MAX_BYTES + 1)
-        if len(raw) > yamlfile.MAX_BYTES:
-            ck.add(keypath, f"gains file '{shown}' is larger than {yamlfile.MAX_BYTES:,} bytes")
-            return {}
-        data = json.loads(raw.decode("utf-8"))
-    except OSError as e:
-        ck.add(keypath, f"cannot read gains file '{shown}' ({e.strerror})")
-        return {}
-    except UnicodeDecodeError as e:
-        ck.add(keypath, f"gains file '{shown}' is not UTF-8 text (byte 0x{raw[e.start]:02x} at "
-               f"offset {e.start})")
+        text, _ = read_text(p, yamlfile.MAX_BYTES, "a gains file")
+        data = json.loads(text)
+    except YamlError as e:
+        ck.add(keypath, f"gains file '{shown}': {e.what}")
         return {}
     except json.JSONDecodeError as e:
         ck.add(keypath, f"gains file '{shown}' is not valid JSON (line {e.lineno}, column "
@@ -639,6 +633,7 @@ def load_unchecked(path, out_dir=None, budget=None):
     problems = _schema.uncovered(files.schema, ck.problems) + ck.problems
     ck.problems = problems
     fits = _sizes(ck, len(cases), sweep, n_steps, budget)
+    fits = _fmu_sizes(ck, instances, cases, budget) and fits
     _output_place(ck, output_dir, out_key, files.read, cases)
     if not fits:
         return None, ck.problems        # too large to be resolved against the FMUs
@@ -1042,6 +1037,31 @@ def _sizes(ck: _Checker, n_cases: int, sweep, n_steps: int, budget) -> bool:
     for msg in too_large:
         ck.add("sweep" if sweep is not None else "experiment", msg)
     return not too_large
+
+
+def _fmu_sizes(ck: _Checker, instances: dict, cases, budget) -> bool:
+    """Every FMU's unpacked size (and file count, model description size) against the budget,
+    from its zip directory alone (orchestrator/size.py); each FMU once, at its first key.
+
+    Returns
+    -------
+    bool
+        Whether every FMU fits (if not, none is opened: the scenario is not resolved).
+    """
+    where = {}
+    for iname, p in instances.items():
+        where.setdefault(Path(p), f"instances.{iname}.fmu")
+    for c in cases:
+        for iname, p in c.instances.items():
+            where.setdefault(Path(p), f"cases.{c.name}.instances.{iname}.fmu")
+    fits = True
+    for p, key in where.items():
+        if _is_file(p):
+            msg = _size.fmu_problem(p, budget)
+            if msg:
+                ck.add(key, msg)
+                fits = False
+    return fits
 
 
 def _vary_sweep(ck: _Checker, sw: dict, inst_raw: dict, budget):

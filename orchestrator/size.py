@@ -12,6 +12,13 @@ before anything is allocated, drawn or run:
   without sweep; one run per worker process for a sweep, plus the decimated time series kept
   with ``--timeseries``).
 
+And of every FMU, from its zip directory before anything of it is read or unpacked:
+
+- **fmu**: the bytes its files unpack to (each process that runs it unpacks it into a
+  temporary folder: a few-MB "zip bomb" can ask for many GB of disk per worker), at most
+  :data:`MAX_FMU_FILES` files, and a ``modelDescription.xml`` of at most
+  :data:`MAX_MODEL_DESCRIPTION` bytes (fmpy builds every variable of it in memory).
+
 What exceeds a limit is refused with the estimate and the limit in the message (exit code 2);
 ``--size-limit NAME=VALUE`` (``run``, ``validate``, ``export-ssp``) raises a limit
 (``docs/scenario-format.md``, *Sizes*).
@@ -20,13 +27,23 @@ from __future__ import annotations
 
 import os
 import re
+import zipfile
 from dataclasses import dataclass
 
 from .errors import Problem
 
+#: Most files in one FMU (its zip directory is read into memory before anything else).
+MAX_FMU_FILES = 100_000
+#: Largest ``modelDescription.xml`` (bytes unpacked): fmpy holds the parsed tree and a Python
+#: object per variable (a 128 MiB description of a million variables takes several GB).
+MAX_MODEL_DESCRIPTION = 128 * 2**20
+
 _UNITS = {"": 1, "b": 1, "k": 2**10, "kb": 10**3, "kib": 2**10, "m": 2**20, "mb": 10**6,
           "mib": 2**20, "g": 2**30, "gb": 10**9, "gib": 2**30, "t": 2**40, "tb": 10**12,
           "tib": 2**40}
+
+
+_SIZES = ("memory", "fmu")     # limits in bytes (a unit may follow the number)
 
 
 @dataclass(frozen=True)
@@ -41,6 +58,8 @@ class Budget:
         Most macro steps over all runs.
     memory : int
         Most bytes of recorded data held at once.
+    fmu : int
+        Most bytes one FMU's files unpack to.
     record_every : int
         ``run --record-every``.
     timeseries : bool or None
@@ -54,6 +73,7 @@ class Budget:
     runs: int = 100_000
     steps: float = 1e9
     memory: int = 4 * 2**30
+    fmu: int = 2 * 2**30
     record_every: int = 1
     timeseries: bool | None = None
     decimate: int | None = None
@@ -61,7 +81,7 @@ class Budget:
 
     def raise_hint(self, name: str) -> str:
         """How to raise the limit ``name`` (for messages)."""
-        return f"raise it with --size-limit {name}={'SIZE' if name == 'memory' else 'N'}"
+        return f"raise it with --size-limit {name}={'SIZE' if name in _SIZES else 'N'}"
 
 
 def parse_limit(text: str):
@@ -74,13 +94,13 @@ def parse_limit(text: str):
     """
     name, sep, value = text.partition("=")
     name = name.strip()
-    if not sep or name not in ("runs", "steps", "memory"):
-        raise ValueError(f"expected runs=N, steps=N or memory=SIZE (e.g. memory=16GiB), got "
-                         f"{text!r}")
+    if not sep or name not in ("runs", "steps") + _SIZES:
+        raise ValueError(f"expected runs=N, steps=N, memory=SIZE or fmu=SIZE (e.g. "
+                         f"memory=16GiB), got {text!r}")
     m = re.fullmatch(r"\s*([0-9.]+(?:[eE][-+]?[0-9]+)?)\s*([A-Za-z]*)\s*", value)
     unit = m.group(2).lower() if m else ""
-    if m is None or unit not in _UNITS or (unit and name != "memory"):
-        units = " with an optional unit (KiB, MiB, GiB, GB...)" if name == "memory" else ""
+    if m is None or unit not in _UNITS or (unit and name not in _SIZES):
+        units = " with an optional unit (KiB, MiB, GiB, GB...)" if name in _SIZES else ""
         raise ValueError(f"{name}: expected a number{units}, got {value!r}")
     try:
         v = float(m.group(1)) * _UNITS[unit]
@@ -174,3 +194,58 @@ def memory(scen, plans, budget: Budget) -> list:
                     f"{_bytes(max(per))} per run; {how}: {_bytes(held)} held at once, over the "
                     f"limit of {_bytes(budget.memory)} (record fewer variables, use "
                     f"--record-every N, or {budget.raise_hint('memory')})")]
+
+
+def fmu_problem(path, budget: Budget):
+    """Message when the FMU ``path`` is too large to be opened and unpacked, else None.
+
+    Reads only the zip's directory (the sizes it declares bound what Python's ``zipfile``
+    unpacks: a member that inflates past its declared size is an error, not more bytes). A
+    file that is not a zip is left to the model-description reader, which reports it.
+    """
+    name = os.path.basename(str(path))
+    try:
+        size = os.path.getsize(path)
+        if size > budget.fmu:
+            return (f"'{name}' is {_bytes(size)}, over the limit of {_bytes(budget.fmu)} for an "
+                    f"FMU ({budget.raise_hint('fmu')})")
+        with open(path, "rb") as f:
+            n = _zip_entries(f)
+            if n is not None and n > MAX_FMU_FILES:
+                return (f"'{name}' holds {_count(n)} files, over the limit of "
+                        f"{_count(MAX_FMU_FILES)} files for an FMU")
+            with zipfile.ZipFile(f) as z:
+                infos = z.infolist()
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
+    md = max((i.file_size for i in infos if i.filename == "modelDescription.xml"), default=0)
+    if md > MAX_MODEL_DESCRIPTION:
+        return (f"the modelDescription.xml of '{name}' unpacks to {_bytes(md)}, over the limit "
+                f"of {_bytes(MAX_MODEL_DESCRIPTION)} for a model description")
+    total = sum(i.file_size for i in infos)
+    if total > budget.fmu:
+        return (f"'{name}' unpacks to {_bytes(total)} ({len(infos):,} files), over the limit of "
+                f"{_bytes(budget.fmu)} for an FMU: every process that runs it unpacks it into a "
+                f"temporary folder ({budget.raise_hint('fmu')})")
+    return None
+
+
+def _zip_entries(f):
+    """Number of entries the zip's end-of-central-directory record declares (None: not found).
+
+    Read before ``zipfile.ZipFile`` builds an object per entry (about 0.5 kB each).
+    """
+    f.seek(0, os.SEEK_END)
+    end = f.tell()
+    f.seek(max(0, end - (22 + 65535)))
+    tail = f.read()
+    i = tail.rfind(b"PK\x05\x06")
+    if i < 0 or len(tail) < i + 22:
+        return None
+    n = int.from_bytes(tail[i + 10:i + 12], "little")
+    if n == 0xFFFF:                       # ZIP64: the count is in the ZIP64 record
+        j = tail.rfind(b"PK\x06\x06", 0, i)
+        if j < 0 or len(tail) < j + 40:
+            return None
+        n = int.from_bytes(tail[j + 32:j + 40], "little")
+    return n

@@ -384,6 +384,20 @@ def test_cli_bad_gains_file(content, message, tmp_path):
     assert r.returncode == 2 and "cannot read gains file" in r.stderr
 
 
+@pytest.mark.parametrize("data, message", [
+    (b'{"parameters": {"K[1,1]": 1.0}, "note": "caf\xe9"}', "not UTF-8 text: byte 0xe9 at line 1"),
+    (b"[" * 100000, "cannot read gains file as JSON (RecursionError)"),
+], ids=["latin-1", "deep"])
+def test_cli_hostile_gains_file(data, message, tmp_path):
+    g = tmp_path / "gains.json"
+    g.write_bytes(data)
+    r = subprocess.run([sys.executable, "-m", "models.build", "Controller", "--gains", str(g),
+                        "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert message in r.stderr and str(g) in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_bad_declarations_are_named(tmp_path):
     good = yaml.safe_load((ROOT / "models" / "Controller" / "model.yaml").read_text())
     cases = [

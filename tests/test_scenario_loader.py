@@ -187,6 +187,86 @@ def test_fmus_that_are_not_what_they_claim(capsys, tmp_path, fmus, junk, needle)
         refused(capsys, tmp_path, p, "s.yaml: instances.road.fmu", needle, command=command)
 
 
+def _fmu_with(src: Path, dst: Path, extra: dict, md_pad: int = 0) -> Path:
+    """A copy of ``src`` with ``extra`` files ({name: bytes}) and a model description padded
+    with ``md_pad`` spaces (zeros and spaces deflate about 1000:1: a "zip bomb")."""
+    with zipfile.ZipFile(src) as zi, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zo:
+        for item in zi.infolist():
+            data = zi.read(item)
+            if item.filename == "modelDescription.xml" and md_pad:
+                head, sep, rest = data.partition(b"?>")
+                data = head + sep + b"\n<!--" + b" " * md_pad + b"-->" + rest
+            zo.writestr(item.filename, data)
+        for name, data in extra.items():
+            zo.writestr(name, data)
+    return dst
+
+
+def _unpacked(fmu: Path) -> int:
+    with zipfile.ZipFile(fmu) as z:
+        return sum(i.file_size for i in z.infolist())
+
+
+def test_fmus_too_large_to_unpack(capsys, tmp_path, fmus, monkeypatch):
+    road = Path(fmus["Road"])
+    # unpacked size: the default limit is 2 GiB; a limit just below this FMU's own size stands
+    # for it (the message and the path through the loader are the same, without writing GBs)
+    bomb = _fmu_with(road, tmp_path / "Bomb.fmu", {"resources/zeros.bin": bytes(8 * 2**20)})
+    total = _unpacked(bomb)
+    assert bomb.stat().st_size < total / 20          # a bomb: mostly zeros
+    p = write(tmp_path, "s.yaml", halfcar_yaml(fmus).replace(str(road), bomb.name))
+    for command in ("validate", "run"):
+        out = tmp_path / "out"
+        code, err = answer(capsys, command, str(p), "--size-limit", f"fmu={total - 1}",
+                           *(["--out", str(out), "--quiet"] if command == "run" else []))
+        assert code == 2 and not out.exists(), err
+        assert (f"s.yaml: instances.road.fmu: 'Bomb.fmu' unpacks to {total / 2**20:.3g} MiB "
+                f"(") in err and "--size-limit fmu=SIZE" in err, err
+    assert answer(capsys, "validate", str(p), "--size-limit", f"fmu={total}", "-q")[0] == 0
+    assert answer(capsys, "validate", str(p), "-q")[0] == 0      # within the default 2 GiB
+    # the default limit itself: an entry whose directory declares 3 GiB (a forged directory
+    # record: nothing is unpacked to find out)
+    forged = _fmu_with(road, tmp_path / "Forged.fmu", {"resources/big.bin": b"\0" * 16})
+    data = bytearray(forged.read_bytes())
+    rec = data.rindex(b"PK\x01\x02", 0, data.index(b"resources/big.bin", data.index(b"PK\x01\x02")))
+    data[rec + 24:rec + 28] = (3 * 2**30).to_bytes(4, "little")     # uncompressed size
+    forged.write_bytes(bytes(data))
+    with zipfile.ZipFile(forged) as z:
+        assert z.getinfo("resources/big.bin").file_size == 3 * 2**30
+    f = write(tmp_path, "f.yaml", halfcar_yaml(fmus).replace(str(road), forged.name))
+    refused(capsys, tmp_path, f, "f.yaml: instances.road.fmu", "'Forged.fmu' unpacks to 3 GiB",
+            "over the limit of 2 GiB for an FMU", "--size-limit fmu=SIZE")
+    # the same FMU swapped in by a case: named at the case's key
+    q = write(tmp_path, "c.yaml", halfcar_yaml(fmus) + f"cases: {{a: {{instances: {{road: "
+              f"{{fmu: {bomb.name}}}}}}}}}\n")
+    code, err = answer(capsys, "validate", str(q), "--size-limit", f"fmu={total - 1}")
+    assert code == 2 and "c.yaml: cases.a.instances.road.fmu: 'Bomb.fmu' unpacks" in err, err
+    # the .fmu file itself larger than the limit
+    code, err = answer(capsys, "validate", str(p), "--size-limit",
+                       f"fmu={bomb.stat().st_size - 1}")
+    assert code == 2 and f"'Bomb.fmu' is " in err, err
+    # a model description over its own limit (128 MiB; lowered here), and more files than
+    # an FMU may hold (100 000; lowered here): refused from the zip directory, before parsing
+    from orchestrator import size
+    padded = _fmu_with(road, tmp_path / "Pad.fmu", {}, md_pad=200_000)   # the largest here
+    with zipfile.ZipFile(padded) as z:
+        md = z.getinfo("modelDescription.xml").file_size
+    monkeypatch.setattr(size, "MAX_MODEL_DESCRIPTION", md - 1)
+    p = write(tmp_path, "m.yaml", halfcar_yaml(fmus).replace(str(road), padded.name))
+    refused(capsys, tmp_path, p, "m.yaml: instances.road.fmu",
+            "the modelDescription.xml of 'Pad.fmu' unpacks to", "for a model description",
+            command="validate")
+    monkeypatch.setattr(size, "MAX_MODEL_DESCRIPTION", md)
+    code, err = answer(capsys, "validate", str(p), "-q")
+    assert code == 0, err
+    with zipfile.ZipFile(road) as z:
+        n = len(z.infolist())
+    monkeypatch.setattr(size, "MAX_FMU_FILES", n - 1)
+    p = write(tmp_path, "n.yaml", halfcar_yaml(fmus))
+    refused(capsys, tmp_path, p, "n.yaml: instances.road.fmu", f"holds {n} files",
+            "files for an FMU", command="validate")
+
+
 # ------------------------------------------------------------------------- paths, names
 def test_paths_and_names_that_escape(capsys, tmp_path, fmus, monkeypatch):
     passwd = tmp_path / "passwd"
