@@ -300,13 +300,13 @@ def _certificate(ck: _Checker, raw, model: str, params: dict) -> dict:
     road_keys = _CERT_ROAD[model]
     road = _block_params(ck, "Road", cert.get("road"), "certificate.road", road_keys,
                          "is not used by the certificate", "the certificate's bump is set by")
-    pd = load("Road").parameter_defaults()
     if model == "HalfCar":
-        from synthesis.seed000 import SPEEDS_KMH, T_SIM
-        bump = {k: float(road.get(k, pd[k])) for k in road_keys}
+        from synthesis.seed000 import SPEEDS_KMH, T_SIM, bump_defaults
+        bump = bump_defaults()            # the Road declaration's bump
+        bump.update({k: float(road[k]) for k in road_keys if k in road})
         # the rear wheel meets the bump L / u later: L is the plant's own wheelbase
         bump["wheelbase"] = params["L_f"] + params["L_r"]
-        bump["source"] = "models/Road/model.yaml" + (" + spec" if road else "")
+        bump["source"] += " + spec" if road else ""
         speeds = (SPEEDS_KMH.tolist() if "speeds" not in cert
                   else _speeds(ck, cert["speeds"], "certificate.speeds"))
         t_sim = (T_SIM if "duration" not in cert else
@@ -316,13 +316,17 @@ def _certificate(ck: _Checker, raw, model: str, params: dict) -> dict:
             ck.add("certificate", f"{len(speeds)} speeds x {t_sim:g} s: at most "
                    f"{MAX_SIM_SECONDS:g} s of simulated time")
         return {"bump": bump, "speeds_kmh": speeds, "t_sim": t_sim}
-    from synthesis.seed001 import BUMP_SPEED
-    V = (BUMP_SPEED if "speed" not in cert else
-         ck.quantity(cert["speed"], "certificate.speed", "m/s", 0.0, True, 100.0,
-                     what="speed over the eq. (35) bumps"))
-    return {"bump": {"h": float(road.get("cosine_height", pd["cosine_height"])),
-                     "L": float(road.get("cosine_length", pd["cosine_length"])),
-                     "count": int(road.get("cosine_count", pd["cosine_count"])), "V": V}}
+    from synthesis.seed001 import bump_defaults
+    bump = bump_defaults()                # eq. (35) from the Road declaration, V = BUMP_SPEED
+    for key, k in (("cosine_height", "h"), ("cosine_length", "L")):
+        if key in road:
+            bump[k] = float(road[key])
+    if "cosine_count" in road:
+        bump["count"] = int(road["cosine_count"])
+    if "speed" in cert:
+        bump["V"] = ck.quantity(cert["speed"], "certificate.speed", "m/s", 0.0, True, 100.0,
+                                what="speed over the eq. (35) bumps")
+    return {"bump": bump}
 
 
 def _method(ck: _Checker, raw, model: str):
