@@ -62,6 +62,25 @@ def _figures(cert: dict) -> list:
     return out
 
 
+def _hints(spec, e) -> list:
+    """What to change in the spec, for the failures whose remedy is known and was checked
+    (docs/design-specs.md, "When a design fails")."""
+    mp = spec.method_parameters
+    failed = {name for name, _ in getattr(e, "failed", ())}
+    out = []
+    if spec.method in ("sf_hinf", "sf_hinf_peak"):
+        if "sim_bump_force" in failed:
+            out.append(f"hint: the LMI (25) bounds the force only for road disturbances of "
+                       f"energy w_u = {mp['w_u']:g}, and the GB/T bump carries more; a larger "
+                       "method.w_u makes the gain gentler on the actuator "
+                       "(docs/design-your-own.md, section 2)")
+        if "infeasible" in str(e):
+            out.append(f"hint: (24)-(25) ask the travel, tyre-load and force limits to hold for "
+                       f"every road disturbance of energy w_max = {mp['w_max']:g} and w_u = "
+                       f"{mp['w_u']:g}; smaller energies, or larger limits, make them feasible")
+    return out
+
+
 def _write(res, gains_dir, fmu_dir, no_fmu):
     """FMU first, then the gains file: a failed build leaves no gains file behind.
 
@@ -110,8 +129,9 @@ def _design(argv) -> int:
         figs = "".join(f"\n    {k} = {v:.6g}" for _, info in getattr(e, "failed", ())
                        for k, v in info.items() if isinstance(v, (int, float))
                        and not isinstance(v, bool))
+        hints = "".join(f"\n  {h}" for h in _hints(spec, e))
         print(f"error: {display_path(spec.file)}: design '{spec.name}' (method {spec.method}): {e}"
-              f"{figs}\nnothing written", file=sys.stderr)
+              f"{figs}{hints}\nnothing written", file=sys.stderr)
         return EXIT_FAILED
     print(f"{spec.name}: {spec.model}, method {spec.method}, gamma = {res.gamma:.6g}, "
           f"certificate passed ({time.perf_counter() - t0:.1f} s)")

@@ -233,7 +233,11 @@ def test_infeasible_spec_is_exit_1_with_the_phase1_proof(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 1, err
     assert "spec.yaml" in err and "infeasible" in err and "phase-1" in err and "t = -" in err
+    assert "hint: (24)-(25) ask" in err and "w_max = 0.1 " in err and "smaller energies" in err
     assert not out.exists()
+    # the hint holds: the same spec with the delivered energy 1e-3 is feasible (and certified)
+    f = _write(tmp_path, HALF.replace("{name: sf_hinf_peak}", "{name: sf_hinf_peak, w_max: 0.001}"))
+    assert cli.main(["design", str(f), "--gains-dir", str(out), "--fmu-dir", str(out)]) == 0
 
 
 def test_failed_certificate_is_exit_1_naming_the_check_and_writes_nothing(tmp_path, capsys):
@@ -249,6 +253,7 @@ def test_failed_certificate_is_exit_1_naming_the_check_and_writes_nothing(tmp_pa
     assert "spec.yaml" in err and "sim_bump_force" in err and "nothing written" in err
     max_u = float(err.split("max_u = ")[1].split()[0])
     assert max_u > 3000.0
+    assert "hint: the LMI (25) bounds the force" in err and "w_u = 0.042" in err, err
     assert not out.exists()
 
 
