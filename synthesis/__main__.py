@@ -78,6 +78,13 @@ def _hints(spec, e) -> list:
             out.append(f"hint: (24)-(25) ask the travel, tyre-load and force limits to hold for "
                        f"every road disturbance of energy w_max = {mp['w_max']:g} and w_u = "
                        f"{mp['w_u']:g}; smaller energies, or larger limits, make them feasible")
+    elif spec.model == "QuarterCar" and "infeasible" in str(e):
+        r = "r" if "r" in mp else "r_full"
+        rows = "(21)" if spec.method == "cor1_sf" else "(30)"
+        out.append(f"hint: {rows} bounds the travel / z_max, the tyre load and the force / "
+                   f"actuator_force for states in the ellipsoid that {r} = {mp[r]:g} sizes; a "
+                   f"larger actuator_force or z_max, or a smaller {r}, relaxes it (then check "
+                   "the certificate's bump)")
     return out
 
 

@@ -80,7 +80,9 @@ def _solve(name: str, objective, constraints: list, solver: str,
             warnings.filterwarnings("ignore", message="Solution may be inaccurate")
             prob.solve(solver=str(solver).upper(), **opts)
     except cp.error.SolverError as e:
-        raise SolverFailure(f"{name}: solver {solver} failed ({e})") from None
+        # cvxpy's own advice ("Try another solver, or solve with verbose=True ...") is for
+        # its API users; the diagnosis is added by the caller (_phase1)
+        raise SolverFailure(f"{name}: solver {solver} failed ({str(e).split('.')[0]})") from None
     dt = time.perf_counter() - t0
     ok = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) if allow_inaccurate else (cp.OPTIMAL,)
     if prob.status not in ok:
@@ -91,6 +93,39 @@ def _solve(name: str, objective, constraints: list, solver: str,
             "tolerances": opts, "strictness_margin": EPS, "solve_time_s": dt,
             "cvxpy": cp.__version__}
     return prob, info
+
+
+#: phase-1 diagnosis of a failed synthesis: gamma is searched up to this bound
+PHASE1_GAMMA_MAX = 1e3
+
+
+def _phase1(what: str, build, solver: str) -> str:
+    """Why a synthesis failed: ``max t`` s.t. every strict LMI holds with margin ``t``.
+
+    ``build(t, g)`` returns the constraints with ``t`` in place of the strictness margin and
+    ``g = gamma^2``. ``t < 0`` proves that no gain with ``gamma <= PHASE1_GAMMA_MAX`` meets
+    them (the LMIs are infeasible); ``t > 0`` means they are feasible and the failure was the
+    solver's. Returns the text to append to the failure message ("" if phase 1 fails too).
+    """
+    t = cp.Variable(name="t")
+    g = cp.Variable(name="gamma2")
+    cons = build(t, g) + [t <= 1.0, g <= PHASE1_GAMMA_MAX ** 2]
+    prob = cp.Problem(cp.Maximize(t), cons)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            prob.solve(solver=str(solver).upper(), **solver_options(solver))
+    except cp.error.SolverError:
+        return ""
+    if prob.status != cp.OPTIMAL or t.value is None:      # an inaccurate t proves nothing
+        return ""
+    tv = float(t.value)
+    if tv < 0:
+        return (f"; infeasible: the phase-1 problem max t s.t. every LMI of {what} <= -t I "
+                f"(gamma <= {PHASE1_GAMMA_MAX:g}) gives t = {tv:.3g} < 0")
+    other = "SCS" if str(solver).upper() == "CLARABEL" else "CLARABEL"
+    return (f"; the LMIs are feasible (phase-1 margin t = {tv:.3g}): the solver failed "
+            f"numerically at the minimum of gamma (--solver {other} may succeed)")
 
 
 def _fixed_gain_structure(sp: lm.ScaledPlant, Kx_s: np.ndarray) -> lm.Structure:
@@ -144,14 +179,19 @@ def solve_full(plant, sof: bool, r: float, L=None, solver: str = "CLARABEL",
     sp = lm.scaled(plant)
     name = "Theorem 3 (29)-(30)" + (" SOF" if sof else " state feedback")
 
-    def build(st, g):  # noqa: D401 -- (29)-(30) on a structure
+    def build(st, g, m=EPS):  # noqa: D401 -- (29)-(30) on a structure, strictness margin m
         M29 = lm.lmi29(sp, st.Xb, st.Kb, g)
-        cons = list(st.constraints) + [M29 << -EPS * np.eye(M29.shape[0])]
-        return cons + [M >> EPS * np.eye(M.shape[0]) for M in lm.lmi30_rows(sp, st.Xb, st.Kb, r)]
+        cons = list(st.constraints) + [M29 << -m * np.eye(M29.shape[0])]
+        return cons + [M >> m * np.eye(M.shape[0]) for M in lm.lmi30_rows(sp, st.Xb, st.Kb, r)]
 
     st = lm.structure(sp, sof, L, EPS)
     g = cp.Variable(name="gamma2")
-    prob, info = _solve(name + " (synthesis, min gamma^2)", g, build(st, g), solver)
+    try:
+        prob, info = _solve(name + " (synthesis, min gamma^2)", g, build(st, g), solver)
+    except SolverFailure as e:
+        why = _phase1("(29)-(30)", lambda t, g1: build(lm.structure(sp, sof, L, t), g1, t),
+                      solver)
+        raise SolverFailure(str(e) + why) from None
     K = _gain(st, sp)
     syn = _values(st, {})
     g_min = float(g.value)
@@ -245,25 +285,30 @@ def solve_finite(plant, sof: bool, variant: str, band_hz: tuple, r: float, eta: 
             else ("ff SOF" if sof else "ff state feedback") + " (19), (21), ff-(20)")
     name += f" band {f1:g}-{f2:g} Hz"
 
-    def build(st, g):
+    def build(st, g, m=EPS):        # strictness margin m
         Ps = cp.Variable((n, n), symmetric=True, name="Ps_bar")
         P = cp.Variable((n, n), symmetric=True, name="P_bar")
         Q = cp.Variable((n, n), symmetric=True, name="Q_bar")
-        cons = list(st.constraints) + [Ps >> EPS * np.eye(n), Q >> EPS * np.eye(n)]
+        cons = list(st.constraints) + [Ps >> m * np.eye(n), Q >> m * np.eye(n)]
         M19 = lm.lmi19(sp, st.Xb, st.Kb, Ps, eta, a1, b1, c1)
-        cons.append(M19 << -EPS * np.eye(M19.shape[0]))
-        cons += [M >> EPS * np.eye(M.shape[0]) for M in lm.lmi21_rows(sp, st.Xb, st.Kb, Ps, r)]
+        cons.append(M19 << -m * np.eye(M19.shape[0]))
+        cons += [M >> m * np.eye(M.shape[0]) for M in lm.lmi21_rows(sp, st.Xb, st.Kb, Ps, r)]
         if variant == "paper":
             M20 = lm.lmi20_paper(sp, st.Xb, st.Kb, P, Q, g, w1, w2, a2, b2)
         else:
             M20 = lm.lmi20_ff(sp, st.Xb, st.Kb, P, Q, g, w1, w2, mu, lam)
-        cons.append(M20 << -EPS * np.eye(M20.shape[0]))
+        cons.append(M20 << -m * np.eye(M20.shape[0]))
         return cons, {"Ps_bar": Ps, "P_bar": P, "Q_bar": Q}
 
     st = lm.structure(sp, sof, L, EPS)
     g = cp.Variable(name="gamma2")
     cons, extra = build(st, g)
-    prob, info = _solve(name + " (synthesis, min gamma^2)", g, cons, solver)
+    try:
+        prob, info = _solve(name + " (synthesis, min gamma^2)", g, cons, solver)
+    except SolverFailure as e:
+        why = _phase1("(19)-(21)", lambda t, g1: build(lm.structure(sp, sof, L, t), g1, t)[0],
+                      solver)
+        raise SolverFailure(str(e) + why) from None
     K = _gain(st, sp)
     syn = _values(st, extra)
     g_min = float(g.value)

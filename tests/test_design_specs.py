@@ -240,6 +240,28 @@ def test_infeasible_spec_is_exit_1_with_the_phase1_proof(tmp_path, capsys):
     assert cli.main(["design", str(f), "--gains-dir", str(out), "--fmu-dir", str(out)]) == 0
 
 
+def test_infeasible_quarter_car_spec_has_the_phase1_proof_and_a_hint(tmp_path, capsys):
+    # a 400 kg quarter car measuring travel and wheel velocity with a 300 N actuator: no SOF
+    # gain meets (29)-(30) (seed 001 Theorem 3); the solver only said "failed" before
+    qc = ("name: t_qc\nplant:\n  model: QuarterCar\n  parameters: {m_s: 400, m_u: 45, "
+          "k_s: 22000}\n  measurements: [\"x[1]\", \"x[4]\"]\nmethod: {name: full_sof%s}\n"
+          "constraints: {actuator_force: 300, tyre_load: 1.0}\n")
+    out = tmp_path / "out"
+    f = _write(tmp_path, qc % "")
+    rc = cli.main(["design", str(f), "--gains-dir", str(out), "--fmu-dir", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 1 and "spec.yaml" in err and "nothing written" in err, err
+    assert "infeasible: the phase-1 problem" in err and "(29)-(30)" in err and "t = -" in err
+    assert "verbose=True" not in err                    # cvxpy's advice is not for this user
+    assert "hint: (30) bounds" in err and "r = 0.16" in err, err
+    assert not out.exists()
+    # the hint holds: a smaller r relaxes (30) -- feasible (the bump check may still fail)
+    f = _write(tmp_path, qc % ", r: 0.01")
+    rc = cli.main(["design", str(f), "--gains-dir", str(out), "--fmu-dir", str(out)])
+    err = capsys.readouterr().err
+    assert rc in (0, 1) and "phase-1" not in err and "solver CLARABEL" not in err, err
+
+
 def test_failed_certificate_is_exit_1_naming_the_check_and_writes_nothing(tmp_path, capsys):
     # the SUV with the seed 000 force bound w_u = 0.042: its gain needs 3152 N on the GB/T
     # bump (docs/design-your-own.md), above the 3000 N actuator
