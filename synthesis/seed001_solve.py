@@ -117,9 +117,13 @@ def _phase1(what: str, build, solver: str) -> str:
             prob.solve(solver=str(solver).upper(), **solver_options(solver))
     except cp.error.SolverError:
         return ""
-    if prob.status != cp.OPTIMAL or t.value is None:      # an inaccurate t proves nothing
+    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or t.value is None:
         return ""
     tv = float(t.value)
+    if prob.status == cp.OPTIMAL_INACCURATE:              # an inaccurate t proves nothing
+        return (f"; a phase-1 problem (max t s.t. every LMI of {what} <= -t I), solved only "
+                f"inaccurately, gives t = {tv:.3g}: this suggests that the LMIs are "
+                f"{'infeasible' if tv < 0 else 'feasible'}, without proving it")
     if tv < 0:
         return (f"; infeasible: the phase-1 problem max t s.t. every LMI of {what} <= -t I "
                 f"(gamma <= {PHASE1_GAMMA_MAX:g}) gives t = {tv:.3g} < 0")

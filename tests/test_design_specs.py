@@ -262,6 +262,22 @@ def test_infeasible_quarter_car_spec_has_the_phase1_proof_and_a_hint(tmp_path, c
     assert rc in (0, 1) and "phase-1" not in err and "solver CLARABEL" not in err, err
 
 
+def test_failed_corollary1_spec_is_diagnosed(tmp_path, capsys):
+    # Corollary 1 on the same car with a 100 N actuator: the phase-1 problem is solved only
+    # inaccurately by Clarabel here, so its t is reported as a suggestion, not as a proof
+    f = _write(tmp_path, "name: t_c1\nplant:\n  model: QuarterCar\n  parameters: {m_s: 400, "
+               "m_u: 45, k_s: 22000}\nmethod: {name: cor1_sf}\nconstraints: {actuator_force: "
+               "100, tyre_load: 1.0}\n")
+    out = tmp_path / "out"
+    rc = cli.main(["design", str(f), "--gains-dir", str(out), "--fmu-dir", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 1 and "Corollary 1 (19)-(21)" in err and "nothing written" in err, err
+    assert ("infeasible: the phase-1 problem" in err or
+            "solved only inaccurately, gives t = -" in err), err
+    assert "hint: (21) bounds" in err and "r = 0.3" in err, err
+    assert not out.exists()
+
+
 def test_failed_certificate_is_exit_1_naming_the_check_and_writes_nothing(tmp_path, capsys):
     # the SUV with the seed 000 force bound w_u = 0.042: its gain needs 3152 N on the GB/T
     # bump (docs/design-your-own.md), above the 3000 N actuator
