@@ -1,6 +1,7 @@
 """Command line of the synthesis.
 
-``python -m synthesis design FILE.yaml [--solver ..] [--gains-dir ..] [--fmu-dir ..] [--no-fmu]``
+``python -m synthesis design FILE.yaml [--solver ..] [--gains-dir ..] [--fmu-dir ..] [--no-fmu]
+[--fmi-version 2|3|all]``
 computes the design a spec describes (docs/design-specs.md); ``python -m synthesis {NAME|all}``
 computes the project's own designs, the specs of ``synthesis/designs/`` (``make gains``).
 
@@ -88,18 +89,29 @@ def _hints(spec, e) -> list:
     return out
 
 
-def _write(res, gains_dir, fmu_dir, no_fmu):
-    """FMU first, then the gains file: a failed build leaves no gains file behind.
+def _write(res, gains_dir, fmu_dir, no_fmu, fmi="2"):
+    """FMU(s) first, then the gains file: a failed build leaves no gains file behind.
 
     ``--gains-dir``/``--fmu-dir`` given on the command line are taken from the current folder,
     as a shell user expects; without them the repository's ``gains/`` and ``fmus/``, where the
     scenarios look (the library functions take relative paths from the repository root).
+    ``fmi``: ``"2"`` (the FMU in the FMU folder), ``"3"`` (in it, by default ``fmus/fmi3``) or
+    ``"all"`` (FMI 2.0 in it, FMI 3.0 in its ``fmi3/``, the layout of ``make fmus``).
+    Returns the gains file and the list of FMUs written.
     """
     from synthesis.gains import build_controller_fmu, write_gains
     gains_dir = "gains" if gains_dir is None else Path(gains_dir).resolve()
-    fmu_dir = "fmus" if fmu_dir is None else Path(fmu_dir).resolve()
-    fmu = None if no_fmu else build_controller_fmu(res, fmu_dir)
-    return write_gains(res, gains_dir), fmu
+    base = Path("fmus") if fmu_dir is None else Path(fmu_dir).resolve()
+    targets = {"2": [(2, base)], "3": [(3, base / "fmi3" if fmu_dir is None else base)],
+               "all": [(2, base), (3, base / "fmi3")]}[fmi]
+    fmus = [] if no_fmu else [build_controller_fmu(res, d, v) for v, d in targets]
+    return write_gains(res, gains_dir), fmus
+
+
+def _add_fmi_version(ap):
+    ap.add_argument("--fmi-version", choices=("2", "3", "all"), default="2",
+                    help="controller FMU for FMI 2.0 (default), FMI 3.0 (into fmus/fmi3/ "
+                    "unless --fmu-dir) or all (FMI 3.0 into <fmu-dir>/fmi3/)")
 
 
 def _design(argv) -> int:
@@ -117,6 +129,7 @@ def _design(argv) -> int:
     ap.add_argument("--fmu-dir", default=None, help="output folder for Controller_<name>.fmu "
                     "(default: the repository's fmus/)")
     ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
+    _add_fmi_version(ap)
     a = ap.parse_args(argv)
     from synthesis.spec import SOLVERS, SpecError, display_path, load_spec, run_spec
     if a.solver is not None and a.solver.upper() not in SOLVERS:
@@ -131,7 +144,7 @@ def _design(argv) -> int:
     t0 = time.perf_counter()
     try:
         res = run_spec(spec, a.solver)
-        path, fmu = _write(res, a.gains_dir, a.fmu_dir, a.no_fmu)
+        path, fmus = _write(res, a.gains_dir, a.fmu_dir, a.no_fmu, a.fmi_version)
     except _known_errors() as e:
         figs = "".join(f"\n    {k} = {v:.6g}" for _, info in getattr(e, "failed", ())
                        for k, v in info.items() if isinstance(v, (int, float))
@@ -149,7 +162,7 @@ def _design(argv) -> int:
               f"{-100 * sweep['body_improvement']:+.2f} %, pitch {-100 * sweep['pitch_improvement']:+.2f} % "
               f"(mean per-speed change of the peak vs passive), max travel "
               f"{1000 * sweep['max_travel']:.1f} mm, max |u| {sweep['max_u']:.0f} N")
-    print(f"gains: {display_path(path)}" + (f"\nfmu:   {display_path(fmu)}" if fmu else ""))
+    print(f"gains: {display_path(path)}" + "".join(f"\nfmu:   {display_path(f)}" for f in fmus))
     return EXIT_OK
 
 
@@ -184,6 +197,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fmu-dir", default=None, help="output folder for Controller_<design>.fmu "
                     "(default: the repository's fmus/)")
     ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
+    _add_fmi_version(ap)
     a = ap.parse_args(argv)
     from synthesis.spec import SOLVERS
     solver = a.solver.upper()
@@ -205,7 +219,7 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         try:
             res = designs[name](solver=solver)
-            path, fmu = _write(res, a.gains_dir, a.fmu_dir, a.no_fmu)
+            path, fmus = _write(res, a.gains_dir, a.fmu_dir, a.no_fmu, a.fmi_version)
         except SpecError as e:
             print(f"error: {name}: {e.report()}", file=sys.stderr)
             status = max(status, EXIT_INPUT)
@@ -216,7 +230,7 @@ def main(argv=None) -> int:
             continue
         dt = time.perf_counter() - t0
         print(f"{name}: gamma = {res.gamma:.6g}, certificate passed, {path}"
-              + (f", {fmu}" if fmu else "") + f" ({dt:.2f} s)")
+              + "".join(f", {f}" for f in fmus) + f" ({dt:.2f} s)")
     return status
 
 

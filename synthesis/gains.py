@@ -118,7 +118,7 @@ def write_gains(result: DesignResult, out_dir="gains") -> Path:
     return path
 
 
-def build_controller_fmu(result: DesignResult, out_dir="fmus") -> Path:
+def build_controller_fmu(result: DesignResult, out_dir="fmus", fmi_version: int = 2) -> Path:
     """Build ``<out_dir>/Controller_<design>.fmu`` with the design's gains as start values.
 
     The FMU carries ``resources/design.json`` (``{"design", "plant", "spec"}``): the plant the
@@ -129,6 +129,8 @@ def build_controller_fmu(result: DesignResult, out_dir="fmus") -> Path:
     ----------
     result : DesignResult
     out_dir : str or Path
+    fmi_version : {2, 3}
+        FMI 2.0 or FMI 3.0 Co-Simulation (same declaration, gains and design record).
 
     Returns
     -------
@@ -140,4 +142,5 @@ def build_controller_fmu(result: DesignResult, out_dir="fmus") -> Path:
     return build_fmu("Controller", out_dir=out_dir, identifier=f"Controller_{result.name}",
                      start_overrides=params,
                      resources=design_record(result.name, _jsonable(result.plant),
-                                             (result.spec or {}).get("file")))
+                                             (result.spec or {}).get("file")),
+                     fmi_version=fmi_version)

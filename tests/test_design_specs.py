@@ -341,3 +341,30 @@ def test_output_folders_given_on_the_command_line_are_taken_from_the_current_fol
     assert (tmp_path / "f" / "Controller_cwd_check.fmu").is_file()
     assert not (ROOT / "g").exists() and not (ROOT / "f").exists()
     assert "gains: g/cwd_check.json" in r.stdout   # shown from the current folder
+
+
+def test_design_writes_fmi3_controllers_with_the_same_gains(tmp_path):
+    import json
+    import zipfile
+    from fmpy import read_model_description
+    spec = tmp_path / "spec.yaml"
+    spec.write_text((ROOT / "synthesis" / "designs" / "seed001_full_sf.yaml").read_text()
+                    .replace("name: seed001_full_sf", "name: v3_check"))
+    out = tmp_path / "out"
+    assert cli.main(["design", str(spec), "--gains-dir", str(out), "--fmu-dir", str(out),
+                     "--fmi-version", "all"]) == 0
+    f2, f3 = out / "Controller_v3_check.fmu", out / "fmi3" / "Controller_v3_check.fmu"
+    md2, md3 = read_model_description(str(f2)), read_model_description(str(f3))
+    assert (md2.fmiVersion, md3.fmiVersion) == ("2.0", "3.0")
+    gains = json.loads((out / "v3_check.json").read_text())["parameters"]
+    for md in (md2, md3):
+        starts = {v.name: v.start for v in md.modelVariables if v.name in gains}
+        assert set(starts) == set(gains)
+        assert all(float(starts[k]) == float(v) for k, v in gains.items()), starts
+    with zipfile.ZipFile(f2) as a, zipfile.ZipFile(f3) as b:
+        assert a.read("resources/design.json") == b.read("resources/design.json")
+    # FMI 3.0 alone goes into the FMU folder given
+    only = tmp_path / "only3"
+    assert cli.main(["design", str(spec), "--gains-dir", str(only), "--fmu-dir", str(only),
+                     "--fmi-version", "3"]) == 0
+    assert read_model_description(str(only / "Controller_v3_check.fmu")).fmiVersion == "3.0"
