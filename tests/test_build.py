@@ -367,35 +367,24 @@ def test_cli_user_errors_exit_2_without_traceback(args, message, tmp_path):
 
 
 @pytest.mark.parametrize("content, message", [
-    ("{not json", "invalid JSON"),
-    ('{"K[1,1]": 1.0}', 'must contain a "parameters" object'),
-    ('{"parameters": {"u_max": -3}}', "u_max = -3 is out of range"),
-    ('{"parameters": {"saturation": 2}}', "saturation = 2 is not a Boolean"),
-])
-def test_cli_bad_gains_file(content, message, tmp_path):
-    g = tmp_path / "gains.json"
-    g.write_text(content)
-    r = subprocess.run([sys.executable, "-m", "models.build", "Controller", "--gains", str(g),
-                        "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True)
-    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert message in r.stderr and str(g) in r.stderr, r.stderr
-    r = subprocess.run([sys.executable, "-m", "models.build", "Controller", "--gains", str(tmp_path / "missing.json")],
-                       cwd=ROOT, capture_output=True, text=True)
-    assert r.returncode == 2 and "cannot read gains file" in r.stderr
-
-
-@pytest.mark.parametrize("data, message", [
+    (b"{not json", "invalid JSON"),
+    (b'{"K[1,1]": 1.0}', 'must contain a "parameters" object'),
+    (b'{"parameters": {"u_max": -3}}', "u_max = -3 is out of range"),
+    (b'{"parameters": {"saturation": 2}}', "saturation = 2 is not a Boolean"),
     (b'{"parameters": {"K[1,1]": 1.0}, "note": "caf\xe9"}', "not UTF-8 text: byte 0xe9 at line 1"),
     (b"[" * 100000, "cannot read gains file as JSON (RecursionError)"),
-], ids=["latin-1", "deep"])
-def test_cli_hostile_gains_file(data, message, tmp_path):
+], ids=["json", "no-parameters", "range", "boolean", "latin-1", "deep"])
+def test_cli_bad_gains_file(content, message, tmp_path):
     g = tmp_path / "gains.json"
-    g.write_bytes(data)
+    g.write_bytes(content)
     r = subprocess.run([sys.executable, "-m", "models.build", "Controller", "--gains", str(g),
                         "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert message in r.stderr and str(g) in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
+    r = subprocess.run([sys.executable, "-m", "models.build", "Controller", "--gains", str(tmp_path / "missing.json")],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and "cannot read gains file" in r.stderr
 
 
 def test_bad_declarations_are_named(tmp_path):
