@@ -4,8 +4,10 @@
 #               the MinGW-w64 cross-compiler x86_64-w64-mingw32-gcc is installed, win64 binaries,
 #               and compute the controller gains (gains/*.json, fmus/Controller_<design>.fmu,
 #               fmus/fmi3/Controller_<design>.fmu)
-#   make gains  recompute every certified design: every spec of synthesis/designs/*.yaml
-#               (python -m synthesis all; one spec: python -m synthesis design FILE.yaml)
+#   make gains  compute every certified design: every spec of synthesis/designs/*.yaml
+#               (python -m synthesis all; one spec: python -m synthesis design FILE.yaml); a
+#               design whose gains file records the same inputs (spec, synthesis and models
+#               code, declarations, solver, package versions) is skipped (--force: all again)
 #   make test   everything above, then the test suite
 #   make reproduce          every figure and table of both papers from the FMUs -> results/report.md
 #                           (docs/reproduce.md)

@@ -68,10 +68,11 @@ LIBS = ("-lm",)
 #: MinGW-w64 cross-compiler (Debian package gcc-mingw-w64-x86-64); environment WIN64_CC
 #: overrides it, WIN64_CC="" turns the Windows build off. On PE only the functions marked
 #: __declspec(dllexport) by the FMI headers are exported; -static-libgcc keeps libgcc inside
-#: the DLL; --no-insert-timestamp makes the DLL a function of its sources only.
+#: the DLL; --no-insert-timestamp and --disable-auto-image-base (the default picks the image base
+#: from a hash of the output path, a temporary folder) make the DLL a function of its sources only.
 WIN_CC = "x86_64-w64-mingw32-gcc"
 WIN_CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror")
-WIN_LDFLAGS = ("-shared", "-static-libgcc", "-Wl,--no-insert-timestamp")
+WIN_LDFLAGS = ("-shared", "-static-libgcc", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
 _IDENT_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 

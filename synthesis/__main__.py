@@ -89,7 +89,69 @@ def _hints(spec, e) -> list:
     return out
 
 
-def _write(res, gains_dir, fmu_dir, no_fmu, fmi="2"):
+#: packages whose versions enter a design's inputs hash (the solvers' answers depend on them)
+_HASHED_PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "casadi")
+
+
+def _inputs_sha256(spec_file, solver: str) -> str:
+    """Hash of everything a project design is computed from: its spec, the synthesis and
+    models code and declarations, the solver and the numerical packages' versions.
+
+    ``python -m synthesis all`` (``make gains``, so ``make fmus``) skips a design whose gains
+    file records the same hash: an unchanged design is not solved and certified again.
+    Conservative: any change of ``synthesis/*.py``, ``models/*.py`` or a ``model.yaml``
+    recomputes every design.
+    """
+    import hashlib
+    import platform
+    from importlib import metadata
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    vers = []
+    for pkg in _HASHED_PACKAGES:
+        try:
+            vers.append(f"{pkg}={metadata.version(pkg)}")
+        except metadata.PackageNotFoundError:
+            vers.append(f"{pkg}=-")
+    h.update(repr((str(solver).upper(), platform.python_version(), vers)).encode())
+    files = [Path(spec_file)] + sorted((root / "synthesis").glob("*.py")) \
+        + sorted((root / "models").glob("*.py")) + sorted((root / "models").glob("*.yaml")) \
+        + sorted((root / "models").glob("*/model.yaml"))
+    for f in files:
+        h.update(str(f.relative_to(root) if f.is_relative_to(root) else f.name).encode()
+                 + b"\0" + hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def _up_to_date(gains_file: Path, digest: str) -> bool:
+    """Does ``gains_file`` record ``digest`` (and a passed certificate)?"""
+    import json
+    try:
+        data = json.loads(gains_file.read_text())
+    except (OSError, ValueError):
+        return False
+    return (isinstance(data, dict) and data.get("inputs_sha256") == digest
+            and isinstance(data.get("certificate"), dict) and data["certificate"].get("passed"))
+
+
+def _fmu_targets(fmu_dir, fmi: str) -> list:
+    """``[(fmi_version, folder)]`` of ``--fmi-version`` (see :func:`_write`)."""
+    base = Path("fmus") if fmu_dir is None else Path(fmu_dir).resolve()
+    return {"2": [(2, base)], "3": [(3, base / "fmi3" if fmu_dir is None else base)],
+            "all": [(2, base), (3, base / "fmi3")]}[fmi]
+
+
+def _fmus_from_gains(name: str, gains_file: Path, fmu_dir, fmi: str) -> list:
+    """The controller FMU(s) of an unchanged design, from its gains file (``models.build``
+    skips an FMU whose recorded inputs match, so this is quick when nothing changed)."""
+    from models.build import build_fmu, design_resources, load_gains
+    params, res = load_gains(gains_file), design_resources(gains_file)
+    return [build_fmu("Controller", out_dir=d, identifier=f"Controller_{name}",
+                      start_overrides=params, resources=res, fmi_version=v)
+            for v, d in _fmu_targets(fmu_dir, fmi)]
+
+
+def _write(res, gains_dir, fmu_dir, no_fmu, fmi="2", inputs_sha256=None):
     """FMU(s) first, then the gains file: a failed build leaves no gains file behind.
 
     ``--gains-dir``/``--fmu-dir`` given on the command line are taken from the current folder,
@@ -101,11 +163,9 @@ def _write(res, gains_dir, fmu_dir, no_fmu, fmi="2"):
     """
     from synthesis.gains import build_controller_fmu, write_gains
     gains_dir = "gains" if gains_dir is None else Path(gains_dir).resolve()
-    base = Path("fmus") if fmu_dir is None else Path(fmu_dir).resolve()
-    targets = {"2": [(2, base)], "3": [(3, base / "fmi3" if fmu_dir is None else base)],
-               "all": [(2, base), (3, base / "fmi3")]}[fmi]
-    fmus = [] if no_fmu else [build_controller_fmu(res, d, v) for v, d in targets]
-    return write_gains(res, gains_dir), fmus
+    fmus = [] if no_fmu else [build_controller_fmu(res, d, v)
+                              for v, d in _fmu_targets(fmu_dir, fmi)]
+    return write_gains(res, gains_dir, inputs_sha256), fmus
 
 
 def _add_fmi_version(ap):
@@ -198,6 +258,9 @@ def main(argv=None) -> int:
                     "(default: the repository's fmus/)")
     ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
     _add_fmi_version(ap)
+    ap.add_argument("--force", action="store_true",
+                    help="compute every design again, even those whose gains file records the "
+                    "same inputs (spec, code, declarations, solver and package versions)")
     a = ap.parse_args(argv)
     from synthesis.spec import SOLVERS
     solver = a.solver.upper()
@@ -213,18 +276,29 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return EXIT_INPUT
     from synthesis.spec import SpecError
-    errors = _known_errors()
     status = EXIT_OK
+    gains_dir = (Path(__file__).resolve().parent.parent / "gains" if a.gains_dir is None
+                 else Path(a.gains_dir).resolve())
     for name in names:
         t0 = time.perf_counter()
+        spec_file = getattr(designs[name], "spec_file", None)
+        digest = None if spec_file is None else _inputs_sha256(spec_file, solver)
+        gfile = gains_dir / f"{name}.json"
         try:
+            if digest is not None and not a.force and _up_to_date(gfile, digest):
+                fmus = [] if a.no_fmu else _fmus_from_gains(name, gfile, a.fmu_dir,
+                                                           a.fmi_version)
+                print(f"{name}: unchanged since its gains were computed, {gfile}"
+                      + "".join(f", {f}" for f in fmus)
+                      + f" ({time.perf_counter() - t0:.2f} s; --force computes it again)")
+                continue
             res = designs[name](solver=solver)
-            path, fmus = _write(res, a.gains_dir, a.fmu_dir, a.no_fmu, a.fmi_version)
+            path, fmus = _write(res, a.gains_dir, a.fmu_dir, a.no_fmu, a.fmi_version, digest)
         except SpecError as e:
             print(f"error: {name}: {e.report()}", file=sys.stderr)
             status = max(status, EXIT_INPUT)
             continue
-        except errors as e:
+        except _known_errors() as e:   # evaluated only on an error: no solver import to skip
             print(f"error: {name}: {e}", file=sys.stderr)
             status = max(status, EXIT_FAILED)
             continue

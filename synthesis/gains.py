@@ -82,7 +82,7 @@ def _atomic_write(path: Path, data: bytes):
     atomic_write(path, data, fsync=False)
 
 
-def write_gains(result: DesignResult, out_dir="gains") -> Path:
+def write_gains(result: DesignResult, out_dir="gains", inputs_sha256: str | None = None) -> Path:
     """Write ``<out_dir>/<design>.json`` for a certified design.
 
     Parameters
@@ -91,6 +91,9 @@ def write_gains(result: DesignResult, out_dir="gains") -> Path:
         Must carry a passed certificate (``result.certificate["passed"]``).
     out_dir : str or Path
         Relative paths are taken relative to the repository root.
+    inputs_sha256 : str, optional
+        Hash of everything the design was computed from (``python -m synthesis all`` records
+        it to skip an unchanged design next time; see ``synthesis/__main__.py``).
 
     Returns
     -------
@@ -110,6 +113,8 @@ def write_gains(result: DesignResult, out_dir="gains") -> Path:
         "solver": result.solver, "parameters": params, "plant": result.plant,
         "spec": result.spec, "extra": result.extra,
     }
+    if inputs_sha256 is not None:
+        doc["inputs_sha256"] = inputs_sha256
     out = Path(out_dir)
     if not out.is_absolute():
         out = ROOT / out

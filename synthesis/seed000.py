@@ -50,7 +50,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from models.declarations import DeclarationError, load
+from synthesis.bumps import SPEEDS_KMH, T_SIM, BumpError, seed000_bump
 from synthesis.certificate import (HURWITZ_MARGIN, Certificate, CertificateError,
                                    closed_loop_figures, min_eig_margin)
 from synthesis.gains import controller_parameters
@@ -65,8 +65,6 @@ __all__ = ["DESIGNS", "DesignError", "bump_defaults", "bump_inputs", "simulate_s
            "PUBLISHED_REL_MARGIN", "K_RTOL", "GAIN_TOL", "AGREE_ABOVE", "AGREE_BELOW", "HINF_TOL",
            "SWEEP_RAD", "Z2_MAX"]
 
-SPEEDS_KMH = np.arange(10.0, 60.0 + 1e-9, 2.0)   # seed 000 sec. 4.4
-T_SIM = 1.0                                       # seed 000 sec. 4.4: 1 s per speed
 DT = 1e-4
 EPS = 1e-7                                        # strictness margin M << -EPS I (scaled coords)
 # seed 000 eq. (19): z2max_i = 1 for the normalized travel and tyre-load outputs (the LMIs (24)
@@ -80,9 +78,6 @@ MARGIN = {"CLARABEL": EPS, "SCS": 1e-4}
 STATE_SCALE = np.array([1.5, 1.5, 0.3, 0.3, 5.0, 5.0, 15.0, 15.0])
 # a second scaling (typical bump amplitudes) used only to show that the min-gamma K is not unique
 OLD_SCALE = np.array([0.05, 0.05, 0.01, 0.01, 0.5, 0.5, 0.5, 0.5])
-# parameters of the Road block (models/Road/model.yaml) that define the seed 000 bump
-_BUMP_KEYS = ("bump_height", "bump_length", "t_arrival", "wheelbase")
-
 SOLVERS = {
     "CLARABEL": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9,
                  "tol_infeas_abs": 1e-9, "tol_infeas_rel": 1e-9, "max_iter": 500},
@@ -97,7 +92,7 @@ class DesignError(RuntimeError):
 # ----------------------------------------------------------------------------- road and sims
 
 def bump_defaults() -> dict:
-    """GB/T 4970 bump parameters from the Road declaration (``models/Road/model.yaml``).
+    """GB/T 4970 bump parameters from the Road declaration (:func:`synthesis.bumps.seed000_bump`).
 
     Returns
     -------
@@ -111,16 +106,9 @@ def bump_defaults() -> dict:
         The Road declaration cannot be read or lacks one of these parameters.
     """
     try:
-        decl = load("Road")
-    except DeclarationError as e:
-        raise DesignError(f"bump parameters: {e}") from None
-    pd = decl.parameter_defaults()
-    missing = [k for k in _BUMP_KEYS if k not in pd]
-    if missing:
-        raise DesignError(f"{decl.path}: missing parameter(s) {', '.join(missing)} for the seed 000 bump")
-    out = {k: float(pd[k]) for k in _BUMP_KEYS}
-    out["source"] = "models/Road/model.yaml"
-    return out
+        return seed000_bump()
+    except BumpError as e:
+        raise DesignError(str(e)) from None
 
 
 def _tri(s, h, l):

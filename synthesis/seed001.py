@@ -25,7 +25,7 @@ import time
 import numpy as np
 import scipy.optimize as sopt
 
-from models.declarations import load
+from synthesis.bumps import BUMP_SPEED, seed001_bump
 from synthesis import certificate as cert
 from synthesis import seed001_check as ck
 from synthesis import seed001_solve as so
@@ -66,22 +66,8 @@ GAIN_RTOL = 1e-6
 #: bump_constraints: |travel|/z_max <= BUMP_LIMIT, tyre load ratio < BUMP_LIMIT, |u| <= BUMP_LIMIT u_max
 BUMP_LIMIT = 1.0
 
-#: seed 001 sec. 3: speed of the eq. (35) bump test (m/s)
-BUMP_SPEED = 25.0
-
-
-def bump_defaults() -> dict:
-    """Eq. (35) bump of the certificate from the Road declaration (``models/Road/model.yaml``).
-
-    Returns
-    -------
-    dict
-        ``h`` = ``cosine_height``, ``L`` = ``cosine_length`` (m), ``count`` = ``cosine_count``
-        (25: 0 <= t <= 5 s as printed), ``V`` = :data:`BUMP_SPEED` (m/s).
-    """
-    pd = load("Road").parameter_defaults()
-    return {"h": float(pd["cosine_height"]), "L": float(pd["cosine_length"]),
-            "V": BUMP_SPEED, "count": int(pd["cosine_count"])}
+#: eq. (35) bump of the certificate from the Road declaration (h, L, count; V = BUMP_SPEED)
+bump_defaults = seed001_bump
 
 
 def band_peak(plant, Kx, band_hz=(4.0, 8.0), npts: int = BAND_NPTS) -> float:

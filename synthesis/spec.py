@@ -301,8 +301,8 @@ def _certificate(ck: _Checker, raw, model: str, params: dict) -> dict:
     road = _block_params(ck, "Road", cert.get("road"), "certificate.road", road_keys,
                          "is not used by the certificate", "the certificate's bump is set by")
     if model == "HalfCar":
-        from synthesis.seed000 import SPEEDS_KMH, T_SIM, bump_defaults
-        bump = bump_defaults()            # the Road declaration's bump
+        from synthesis.bumps import SPEEDS_KMH, T_SIM, seed000_bump
+        bump = seed000_bump()             # the Road declaration's bump
         bump.update({k: float(road[k]) for k in road_keys if k in road})
         # the rear wheel meets the bump L / u later: L is the plant's own wheelbase
         bump["wheelbase"] = params["L_f"] + params["L_r"]
@@ -316,8 +316,8 @@ def _certificate(ck: _Checker, raw, model: str, params: dict) -> dict:
             ck.add("certificate", f"{len(speeds)} speeds x {t_sim:g} s: at most "
                    f"{MAX_SIM_SECONDS:g} s of simulated time")
         return {"bump": bump, "speeds_kmh": speeds, "t_sim": t_sim}
-    from synthesis.seed001 import bump_defaults
-    bump = bump_defaults()                # eq. (35) from the Road declaration, V = BUMP_SPEED
+    from synthesis.bumps import seed001_bump
+    bump = seed001_bump()                 # eq. (35) from the Road declaration, V = BUMP_SPEED
     for key, k in (("cosine_height", "h"), ("cosine_length", "L")):
         if key in road:
             bump[k] = float(road[key])
@@ -570,4 +570,5 @@ def registry(folder=SPEC_DIR) -> dict:
             raise SpecError(display_path(f), [("name", f"{name!r}: already used by another spec in "
                                                   f"{display_path(folder)}")])
         out[name] = (lambda s: (lambda solver=None: run_spec(s, solver)))(spec)
+        out[name].spec_file = Path(f)          # for the up-to-date check of `synthesis all`
     return out

@@ -368,3 +368,39 @@ def test_design_writes_fmi3_controllers_with_the_same_gains(tmp_path):
     assert cli.main(["design", str(spec), "--gains-dir", str(only), "--fmu-dir", str(only),
                      "--fmi-version", "3"]) == 0
     assert read_model_description(str(only / "Controller_v3_check.fmu")).fmiVersion == "3.0"
+
+
+def test_project_design_unchanged_since_its_gains_is_not_computed_again(tmp_path, capsys):
+    """`python -m synthesis NAME` (and `all`, so `make fmus`) skips a design whose gains file
+    records the same inputs: the file and the FMU are left as they are; --force, another
+    recorded hash or another solver compute it again."""
+    import json
+    from synthesis.__main__ import _inputs_sha256
+    args = ["seed001_full_sf", "--gains-dir", str(tmp_path), "--fmu-dir", str(tmp_path)]
+    assert cli.main(args) == 0
+    first = capsys.readouterr().out
+    assert "gamma = " in first and "unchanged since" not in first
+    g = tmp_path / "seed001_full_sf.json"
+    fmu = tmp_path / "Controller_seed001_full_sf.fmu"
+    data, fmu_bytes, mtime = g.read_bytes(), fmu.read_bytes(), g.stat().st_mtime_ns
+    spec = ROOT / "synthesis" / "designs" / "seed001_full_sf.yaml"
+    assert json.loads(data)["inputs_sha256"] == _inputs_sha256(spec, "CLARABEL")
+    assert cli.main(args) == 0
+    assert "unchanged since its gains were computed" in capsys.readouterr().out
+    assert g.read_bytes() == data and g.stat().st_mtime_ns == mtime
+    assert fmu.read_bytes() == fmu_bytes
+    # the FMU is rebuilt from the gains file when it is missing: the same bytes
+    fmu.unlink()
+    assert cli.main(args) == 0 and "unchanged since" in capsys.readouterr().out
+    assert fmu.read_bytes() == fmu_bytes
+    # --force; a gains file recording other inputs; another solver: computed again
+    assert cli.main(args + ["--force"]) == 0 and "gamma = " in capsys.readouterr().out
+    doc = json.loads(g.read_text())
+    doc["inputs_sha256"] = "0" * 64
+    g.write_text(json.dumps(doc))
+    assert cli.main(args) == 0 and "gamma = " in capsys.readouterr().out
+    assert _inputs_sha256(spec, "SCS") != _inputs_sha256(spec, "CLARABEL")
+    # the hash covers the spec's bytes (a comment is enough: the spec is recorded as written)
+    other = tmp_path / "spec.yaml"
+    other.write_bytes(spec.read_bytes() + b"# changed\n")
+    assert _inputs_sha256(other, "CLARABEL") != _inputs_sha256(spec, "CLARABEL")

@@ -117,6 +117,21 @@ def test_without_the_cross_compiler_linux_only_and_a_note(monkeypatch, tmp_path,
         assert [n for n in z.namelist() if n.startswith("binaries/")] == ["binaries/linux64/Road.so"]
 
 
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_two_builds_give_the_same_bytes(tools, tmp_path, fmi_version):
+    """An FMU is a function of its sources: two builds in different (temporary) folders give
+    the same bytes, the win64 DLL included (MinGW's ld picks a DLL's image base from a hash of
+    its output path unless told not to)."""
+    for out in ("a", "b"):
+        assert build.main(["Controller", "--out", str(tmp_path / out), "--force",
+                           "--fmi-version", str(fmi_version)]) == 0
+    with zipfile.ZipFile(tmp_path / "a" / "Controller.fmu") as a, \
+            zipfile.ZipFile(tmp_path / "b" / "Controller.fmu") as b:
+        assert a.namelist() == b.namelist()
+        assert any(n.endswith(".dll") for n in a.namelist())
+        assert [n for n in a.namelist() if a.read(n) != b.read(n)] == []
+
+
 # ------------------------------------------------------------------------------ libm
 
 def test_libm_of_mingw_and_glibc_differ_in_the_last_bit(tools, tmp_path):
