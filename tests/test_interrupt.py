@@ -175,8 +175,13 @@ def test_sigint_at_every_moment(tmp_path, scenario):
             (d.out / k).write_bytes(b)
         p, waited, err = d.interrupt(delay, *extra, after_runs=runs)
         for _ in range(3):          # still in Python's own start-up (a slow moment): later
-            if not (p.returncode == 1 and "Fatal Python error: init_import_site" in err):
+            in_site = p.returncode == 1 and "Fatal Python error: init_import_site" in err
+            # earlier still, before Python has installed its SIGINT handler (exec, dynamic
+            # loading): the signal's default action ends the process, silently
+            before_python = p.returncode == -signal.SIGINT and not err.strip()
+            if not (in_site or before_python):
                 break
+            assert d.leftovers(p.pid) == [] and _tree(d.out) == old, "start-up left files"
             delay += 0.1
             p, waited, err = d.interrupt(delay, *extra, after_runs=runs)
         what = (f"SIGINT at {delay:.2f} s / after {runs} runs {extra}: rc {p.returncode}, "
