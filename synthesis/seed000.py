@@ -92,19 +92,8 @@ class DesignError(RuntimeError):
 # ----------------------------------------------------------------------------- road and sims
 
 def bump_defaults() -> dict:
-    """GB/T 4970 bump parameters from the Road declaration (:func:`synthesis.bumps.seed000_bump`).
-
-    Returns
-    -------
-    dict
-        ``bump_height`` (m), ``bump_length`` (m), ``t_arrival`` (s), ``wheelbase`` (m) and
-        ``source`` (the file read).
-
-    Raises
-    ------
-    DesignError
-        The Road declaration cannot be read or lacks one of these parameters.
-    """
+    """The GB/T 4970 bump of the Road declaration, :func:`synthesis.bumps.seed000_bump`; a
+    declaration that cannot be read is a :class:`DesignError` here."""
     try:
         return seed000_bump()
     except BumpError as e:
