@@ -50,7 +50,7 @@ _HOOK_ID = {"Road": 0, "HubMotor": 1, "HalfCar": 2, "Controller": 3}
 _RENAME = ("model_check", "model_init", "model_step", "model_outputs", "fmu_log",
            "fmu_state_name", "cfg_set_defaults", "cfg_get_real", "cfg_get_integer",
            "cfg_get_boolean", "cfg_set_real", "cfg_set_integer", "cfg_set_boolean",
-           "cfg_variable_name", "cfg_check_data", "zoh_step", "zoh_reset", "fmu_c2d")
+           "cfg_variable_name", "cfg_check_data", "cfg_check_outputs", "zoh_step", "zoh_reset", "fmu_c2d")
 _FRAMEWORK = MODELS_DIR / "framework"
 _LOOP_C = Path(__file__).with_name("fused_loop.c")
 

@@ -323,19 +323,27 @@ def _bound_checks(v: Variable, fn: str, errf: str) -> list:
             for cond, txt in _bounds(v)]
 
 
-def _data_checks(decl: Declaration) -> list:
-    """``cfg_check_data``: every declared variable of a ModelData as the setters check it."""
-    L = ["int cfg_check_data(const ModelData *d, char *why, size_t n)", "{", "    double value;"]
+#: causalities the model computes (model_outputs writes them); the setters and a deserialized
+#: state's check guard every other declared variable, so only these can turn invalid in a step
+_COMPUTED = ("output", "local")
+
+
+def _data_checks(decl: Declaration, fname: str = "cfg_check_data", causalities=None) -> list:
+    """A generated check of ModelData variables as the setters check them: ``cfg_check_data``
+    (every declared variable) or, with ``causalities``, only those variables
+    (``cfg_check_outputs``, run after each ``model_outputs``)."""
+    L = [f"int {fname}(const ModelData *d, char *why, size_t n)", "{", "    double value;"]
     for v in decl.variables:
-        conds = ([("isfinite(value)", "not finite")] if v.type == "Real" else []) + _bounds(v)
+        if causalities is not None and v.causality not in causalities:
+            continue
         if v.type == "Boolean":
-            conds = [("value == fmi2True || value == fmi2False", "a Boolean must be 0 or 1")]
+            conds = [(f"{v.c_ref} == fmi2True || {v.c_ref} == fmi2False", "a Boolean must be 0 or 1")]
+        else:
+            conds = ([("isfinite(value)", "not finite")] if v.type == "Real" else []) + _bounds(v)
         if not conds:
             continue
         L.append(f"    value = (double){v.c_ref};")
         for cond, txt in conds:
-            if v.type == "Boolean":
-                cond = cond.replace("value", f"{v.c_ref}")
             L.append(f"    if (!({cond})) return data_error(why, n, \"{v.name}\", value, \"{txt}\");")
     L += ["    (void)d; (void)value;", "    return 0;", "}", ""]
     return L
@@ -361,7 +369,7 @@ def gen_variables_c(decl: Declaration, fmi_version: int = 2) -> str:
             val = "fmi2True" if v.start else "fmi2False"
         L.append(f"    {v.c_ref} = {val};")
     L += ["}", ""]
-    L += _data_checks(decl)
+    L += _data_checks(decl) + _data_checks(decl, "cfg_check_outputs", _COMPUTED)
     # name lookup
     L += ["const char *cfg_variable_name(fmi2ValueReference vr, const char **type)", "{",
           "    switch (vr) {"]
@@ -379,7 +387,9 @@ def gen_variables_c(decl: Declaration, fmi_version: int = 2) -> str:
         if vs:
             L += ["    const ModelData *d = &m->d;", "    switch (vr) {"]
             for v in vs:
-                if typ == "Real":   # in the Error state the values are returned as they are
+                if typ == "Real" and v.causality in _COMPUTED:
+                    # in the Error state the values are returned as they are (parameters and
+                    # inputs cannot be non-finite: their setters refuse it)
                     L.append(f"    case vr_{v.c_name}: *value = {v.c_ref}; return isfinite(*value) ? fmi2OK : "
                              f"not_finite(m, \"{fget}\", \"{v.name}\", *value);")
                 else:

@@ -212,7 +212,7 @@ fmi2Status fmu_refresh_outputs(ModelInstance *m, const char *fn)
         model_outputs(m, m->time);
         m->outputsDirty = false;
         /* an overflow (e.g. a huge gain times a huge input) must not reach the host as inf/NaN */
-        if (cfg_check_data(&m->d, why, sizeof why))
+        if (cfg_check_outputs(&m->d, why, sizeof why))
             return fmu_fail(m, fn, "at t = %g the model's outputs are not valid: %s (inputs or parameters "
                             "too large?)", m->time, why);
     }

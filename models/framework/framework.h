@@ -232,10 +232,12 @@ fmi2Status cfg_set_integer(ModelInstance *m, fmi2ValueReference vr, fmi2Integer 
 fmi2Status cfg_set_boolean(ModelInstance *m, fmi2ValueReference vr, fmi2Boolean value);
 /* Check a ModelData as the setters would: every declared Real finite and within its bounds,
  * Integers within their bounds, Booleans 0 or 1 (internal fields are not checked). Used on a
- * deserialized FMU state (whose checksum protects the internal fields) and after model_outputs
- * (an overflow is an error, not an inf handed to the host). Returns 0 if it passes, else 1 with
+ * deserialized FMU state (whose checksum protects the internal fields). Returns 0 if it passes, else 1 with
  * the first problem ("m_s = nan: not finite") written to why[0..n-1]. */
 int cfg_check_data(const ModelData *d, char *why, size_t n);
+/* The same for the variables model_outputs computes (outputs): run after each model_outputs,
+ * where parameters and inputs cannot have changed. */
+int cfg_check_outputs(const ModelData *d, char *why, size_t n);
 /* FMI name ("K[1,2]") of a value reference and its type ("Real"/"Integer"/"Boolean") through
  * *type (may be NULL); NULL if the value reference does not exist. */
 const char *cfg_variable_name(fmi2ValueReference vr, const char **type);
