@@ -218,8 +218,8 @@ def apply_overrides(decl: Declaration, overrides: dict, origin: str = "start_ove
     return dataclasses.replace(decl, variables=tuple(new_vars))
 
 
-def load_gains(path) -> dict:
-    """Read the ``"parameters"`` object of a gains JSON file (``gains/<design>.json``).
+def read_gains(path) -> dict:
+    """Read and check a gains JSON file (``gains/<design>.json``) once.
 
     Parameters
     ----------
@@ -228,12 +228,12 @@ def load_gains(path) -> dict:
     Returns
     -------
     dict
-        ``{FMI name: value}``.
+        The parsed file, with a ``"parameters"`` object (``{FMI name: value}``).
 
     Raises
     ------
     BuildError
-        Unreadable file, invalid JSON, no ``"parameters"`` object.
+        Unreadable file, not UTF-8, invalid JSON, no ``"parameters"`` object.
     """
     from .yamlsafe import YamlError, read_text
     p = Path(path)
@@ -241,16 +241,20 @@ def load_gains(path) -> dict:
         text, _ = read_text(p, 16 * 2**20, "a gains file")
         data = json.loads(text)
     except YamlError as e:
-        what = e.what.removeprefix("cannot read the file ")    # "(No such file or directory)"
-        raise BuildError(f"{p}: cannot read gains file" + (f" {what}" if what.startswith("(")
-                                                            else f": {what}")) from None
+        raise BuildError(f"{p}: cannot read gains file ({e.strerror})" if e.strerror else
+                         f"{p}: cannot read gains file: {e.what}") from None
     except json.JSONDecodeError as e:
         raise BuildError(f"{p}: invalid JSON: {e}") from None
     except (RecursionError, ValueError) as e:     # nesting too deep, numbers too long
         raise BuildError(f"{p}: cannot read gains file as JSON ({type(e).__name__})") from None
     if not isinstance(data, dict) or not isinstance(data.get("parameters"), dict):
         raise BuildError(f"{p}: gains file must contain a \"parameters\" object ({{\"K[1,1]\": ..., ...}})")
-    return dict(data["parameters"])
+    return data
+
+
+def load_gains(path) -> dict:
+    """The ``"parameters"`` object of a gains file (:func:`read_gains`): ``{FMI name: value}``."""
+    return dict(read_gains(path)["parameters"])
 
 
 def design_record(design: str, plant: dict, spec_file) -> dict:
@@ -261,12 +265,13 @@ def design_record(design: str, plant: dict, spec_file) -> dict:
     return {"design.json": (json.dumps(record, indent=2) + "\n").encode()}
 
 
-def design_resources(path) -> dict:
+def design_resources(path, data: dict | None = None) -> dict:
     """:func:`design_record` of a gains file, for a controller variant built from it with
     ``--designs`` (FMI 2.0 or 3.0), so that its FMU is checked like one the synthesis built;
-    ``{}`` for a gains file without a ``"plant"`` record (written by hand)."""
+    ``{}`` for a gains file without a ``"plant"`` record (written by hand). ``data``: the file
+    as :func:`read_gains` parsed it (read here if not given)."""
     p = Path(path)
-    data = json.loads(p.read_text())          # load_gains has read it already: valid JSON
+    data = read_gains(p) if data is None else data
     if not isinstance(data.get("plant"), dict):
         return {}
     spec = data.get("spec")
@@ -536,7 +541,7 @@ def main(argv=None) -> int:
                   f"building {FMI_VERSIONS[args.fmi_version]['dirs'][0]} binaries only, no "
                   f"{FMI_VERSIONS[args.fmi_version]['dirs'][1]} (Debian: apt-get install "
                   "gcc-mingw-w64-x86-64)", file=sys.stderr)
-        jobs = [(b, args.identifier, overrides) for b in blocks]
+        jobs = [(b, args.identifier, overrides, None) for b in blocks]
         if args.designs:
             files = sorted(_resolve(args.designs).glob("*.json"))
             if not files:
@@ -544,15 +549,16 @@ def main(argv=None) -> int:
             decl = load(blocks[0]) if blocks[0] in available_blocks() else None
             jobs = []
             for f in files:
-                gains = load_gains(f)
+                data = read_gains(f)
+                gains = dict(data["parameters"])
                 if decl is not None:
                     apply_overrides(decl, gains, origin=str(f))   # errors name the file
                 jobs.append((blocks[0], f"{blocks[0]}_{f.stem}", {**gains, **overrides},
-                             design_resources(f)))
-        for block, identifier, start, *res in jobs:
+                             design_resources(f, data)))
+        for block, identifier, start, resources in jobs:
             fmu = build_fmu(block, out_dir=args.out, identifier=identifier,
                             start_overrides=start, force=args.force,
-                            fmi_version=args.fmi_version, resources=res[0] if res else None)
+                            fmi_version=args.fmi_version, resources=resources)
             try:
                 shown = fmu.relative_to(Path.cwd())
             except ValueError:

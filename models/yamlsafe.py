@@ -42,10 +42,13 @@ class YamlError(ValueError):
         The file as given.
     what : str
         What is wrong, without the file name.
+    strerror : str or None
+        The system's reason when the file could not be read at all ("No such file or
+        directory"), else None.
     """
 
-    def __init__(self, path, what: str):
-        self.path, self.what = str(path), what
+    def __init__(self, path, what: str, strerror: str | None = None):
+        self.path, self.what, self.strerror = str(path), what, strerror
         super().__init__(f"{path}: {what}")
 
 
@@ -151,7 +154,7 @@ def read_text(path, max_bytes: int = MAX_BYTES, limit_of: str = "this kind of fi
     except IsADirectoryError:
         raise YamlError(p, "is a folder, not a file") from None
     except OSError as e:
-        raise YamlError(p, f"cannot read the file ({e.strerror})") from None
+        raise YamlError(p, f"cannot read the file ({e.strerror})", e.strerror) from None
     if len(raw) > max_bytes:
         raise YamlError(p, f"the file is larger than {max_bytes:,} bytes, the limit for "
                         f"{limit_of}; not read")

@@ -14,6 +14,7 @@ never a traceback.
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import importlib.util
 import sys
@@ -103,35 +104,51 @@ def _inputs_sha256(spec_file, solver: str) -> str:
     recomputes every design.
     """
     import hashlib
+    h = hashlib.sha256()
+    h.update(repr((str(solver).upper(),) + _environment()).encode())
+    for name, digest in (("spec", hashlib.sha256(Path(spec_file).read_bytes()).digest()),) \
+            + _code_digests():
+        h.update(name.encode() + b"\0" + digest)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def _environment() -> tuple:
+    """Python and numerical package versions (once per process)."""
     import platform
     from importlib import metadata
-    root = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
     vers = []
     for pkg in _HASHED_PACKAGES:
         try:
             vers.append(f"{pkg}={metadata.version(pkg)}")
         except metadata.PackageNotFoundError:
             vers.append(f"{pkg}=-")
-    h.update(repr((str(solver).upper(), platform.python_version(), vers)).encode())
-    files = [Path(spec_file)] + sorted((root / "synthesis").glob("*.py")) \
-        + sorted((root / "models").glob("*.py")) + sorted((root / "models").glob("*.yaml")) \
-        + sorted((root / "models").glob("*/model.yaml"))
-    for f in files:
-        h.update(str(f.relative_to(root) if f.is_relative_to(root) else f.name).encode()
-                 + b"\0" + hashlib.sha256(f.read_bytes()).digest())
-    return h.hexdigest()
+    return platform.python_version(), tuple(vers)
 
 
-def _up_to_date(gains_file: Path, digest: str) -> bool:
-    """Does ``gains_file`` record ``digest`` (and a passed certificate)?"""
-    import json
+@functools.lru_cache(maxsize=1)
+def _code_digests() -> tuple:
+    """``((relative path, sha256), ...)`` of the code and declarations every design depends on
+    (once per process: ``all`` hashes them for each design otherwise)."""
+    import hashlib
+    from synthesis.spec import ROOT
+    files = sorted((ROOT / "synthesis").glob("*.py")) + sorted((ROOT / "models").glob("*.py")) \
+        + sorted((ROOT / "models").glob("*.yaml")) + sorted((ROOT / "models").glob("*/model.yaml"))
+    return tuple((str(f.relative_to(ROOT)), hashlib.sha256(f.read_bytes()).digest())
+                 for f in files)
+
+
+def _up_to_date(gains_file: Path, digest: str):
+    """The gains file, parsed (``models.build.read_gains``), if it records ``digest`` and a
+    passed certificate; else None."""
+    from models.build import BuildError, read_gains
     try:
-        data = json.loads(gains_file.read_text())
-    except (OSError, ValueError):
-        return False
-    return (isinstance(data, dict) and data.get("inputs_sha256") == digest
-            and isinstance(data.get("certificate"), dict) and data["certificate"].get("passed"))
+        data = read_gains(gains_file)
+    except BuildError:
+        return None
+    cert = data.get("certificate")
+    ok = data.get("inputs_sha256") == digest and isinstance(cert, dict) and cert.get("passed")
+    return data if ok else None
 
 
 def _fmu_targets(fmu_dir, fmi: str) -> list:
@@ -141,11 +158,11 @@ def _fmu_targets(fmu_dir, fmi: str) -> list:
             "all": [(2, base), (3, base / "fmi3")]}[fmi]
 
 
-def _fmus_from_gains(name: str, gains_file: Path, fmu_dir, fmi: str) -> list:
-    """The controller FMU(s) of an unchanged design, from its gains file (``models.build``
-    skips an FMU whose recorded inputs match, so this is quick when nothing changed)."""
-    from models.build import build_fmu, design_resources, load_gains
-    params, res = load_gains(gains_file), design_resources(gains_file)
+def _fmus_from_gains(name: str, gains_file: Path, data: dict, fmu_dir, fmi: str) -> list:
+    """The controller FMU(s) of an unchanged design, from its gains file ``data`` as parsed
+    (``models.build`` skips an FMU whose recorded inputs match: quick when nothing changed)."""
+    from models.build import build_fmu, design_resources
+    params, res = dict(data["parameters"]), design_resources(gains_file, data)
     return [build_fmu("Controller", out_dir=d, identifier=f"Controller_{name}",
                       start_overrides=params, resources=res, fmi_version=v)
             for v, d in _fmu_targets(fmu_dir, fmi)]
@@ -168,7 +185,14 @@ def _write(res, gains_dir, fmu_dir, no_fmu, fmi="2", inputs_sha256=None):
     return write_gains(res, gains_dir, inputs_sha256), fmus
 
 
-def _add_fmi_version(ap):
+def _add_output_options(ap, what: str) -> None:
+    """``--gains-dir``, ``--fmu-dir``, ``--no-fmu``, ``--fmi-version`` (``what``: ``<name>`` or
+    ``<design>``, as the help shows the file names)."""
+    ap.add_argument("--gains-dir", default=None, help=f"output folder for {what}.json "
+                    "(default: the repository's gains/)")
+    ap.add_argument("--fmu-dir", default=None, help=f"output folder for Controller_{what}.fmu "
+                    "(default: the repository's fmus/)")
+    ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
     ap.add_argument("--fmi-version", choices=("2", "3", "all"), default="2",
                     help="controller FMU for FMI 2.0 (default), FMI 3.0 (into fmus/fmi3/ "
                     "unless --fmu-dir) or all (FMI 3.0 into <fmu-dir>/fmi3/)")
@@ -184,12 +208,7 @@ def _design(argv) -> int:
                "failure, failed certificate or failed FMU build (nothing written)")
     ap.add_argument("spec", help="design spec YAML file")
     ap.add_argument("--solver", default=None, help="SDP solver: CLARABEL or SCS (default: the spec's)")
-    ap.add_argument("--gains-dir", default=None, help="output folder for <name>.json "
-                    "(default: the repository's gains/)")
-    ap.add_argument("--fmu-dir", default=None, help="output folder for Controller_<name>.fmu "
-                    "(default: the repository's fmus/)")
-    ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
-    _add_fmi_version(ap)
+    _add_output_options(ap, "<name>")
     a = ap.parse_args(argv)
     from synthesis.spec import SOLVERS, SpecError, display_path, load_spec, run_spec
     if a.solver is not None and a.solver.upper() not in SOLVERS:
@@ -252,12 +271,7 @@ def main(argv=None) -> int:
                + "; 'all' computes every design")
     ap.add_argument("design", help="design name or 'all' (" + ", ".join(sorted(designs)) + ")")
     ap.add_argument("--solver", default="CLARABEL", help="SDP solver: CLARABEL (default) or SCS")
-    ap.add_argument("--gains-dir", default=None, help="output folder for <design>.json "
-                    "(default: the repository's gains/)")
-    ap.add_argument("--fmu-dir", default=None, help="output folder for Controller_<design>.fmu "
-                    "(default: the repository's fmus/)")
-    ap.add_argument("--no-fmu", action="store_true", help="write the gains file only")
-    _add_fmi_version(ap)
+    _add_output_options(ap, "<design>")
     ap.add_argument("--force", action="store_true",
                     help="compute every design again, even those whose gains file records the "
                     "same inputs (spec, code, declarations, solver and package versions)")
@@ -277,23 +291,24 @@ def main(argv=None) -> int:
         return EXIT_INPUT
     from synthesis.spec import SpecError
     status = EXIT_OK
-    gains_dir = (Path(__file__).resolve().parent.parent / "gains" if a.gains_dir is None
-                 else Path(a.gains_dir).resolve())
+    from synthesis.spec import ROOT
+    gains_dir = ROOT / "gains" if a.gains_dir is None else Path(a.gains_dir).resolve()
     for name in names:
         t0 = time.perf_counter()
         spec_file = getattr(designs[name], "spec_file", None)
         digest = None if spec_file is None else _inputs_sha256(spec_file, solver)
         gfile = gains_dir / f"{name}.json"
         try:
-            if digest is not None and not a.force and _up_to_date(gfile, digest):
-                fmus = [] if a.no_fmu else _fmus_from_gains(name, gfile, a.fmu_dir,
+            data = None if digest is None or a.force else _up_to_date(gfile, digest)
+            if data is not None:
+                fmus = [] if a.no_fmu else _fmus_from_gains(name, gfile, data, a.fmu_dir,
                                                            a.fmi_version)
                 print(f"{name}: unchanged since its gains were computed, {gfile}"
                       + "".join(f", {f}" for f in fmus)
                       + f" ({time.perf_counter() - t0:.2f} s; --force computes it again)")
                 continue
             res = designs[name](solver=solver)
-            path, fmus = _write(res, a.gains_dir, a.fmu_dir, a.no_fmu, a.fmi_version, digest)
+            path, fmus = _write(res, gains_dir, a.fmu_dir, a.no_fmu, a.fmi_version, digest)
         except SpecError as e:
             print(f"error: {name}: {e.report()}", file=sys.stderr)
             status = max(status, EXIT_INPUT)

@@ -51,6 +51,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from synthesis.bumps import SPEEDS_KMH, T_SIM, BumpError, seed000_bump
+from synthesis import phase1
 from synthesis.certificate import (HURWITZ_MARGIN, Certificate, CertificateError,
                                    closed_loop_figures, min_eig_margin)
 from synthesis.gains import controller_parameters
@@ -317,18 +318,12 @@ def _build(plant, w_max, w_u, gamma2_max=None, eps=EPS, state_scale=None):
 
 def _phase1_margin(plant, w_max, w_u, gamma2_max, state_scale, solver):
     """Largest t with every LMI of (23)-(25) <= -t I (t <= 1): t < 0 proves infeasibility."""
-    t = cp.Variable(name="t")
-    _, _, _, g2, _, cons = _build(plant, w_max, w_u, gamma2_max=gamma2_max, eps=t,
-                                  state_scale=state_scale)
-    cons += [t <= 1.0, g2 <= (1e8 if gamma2_max is None else gamma2_max)]
-    prob = cp.Problem(cp.Maximize(t), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=solver, **SOLVERS[solver])
-    except cp.error.SolverError:
-        return None
-    return float(t.value) if prob.status == cp.OPTIMAL else None
+    def build(t):
+        _, _, _, g2, _, cons = _build(plant, w_max, w_u, gamma2_max=gamma2_max, eps=t,
+                                      state_scale=state_scale)
+        return cons + [g2 <= (1e8 if gamma2_max is None else gamma2_max)]
+    t, status = phase1.max_margin(build, solver, SOLVERS[solver])
+    return t if status == cp.OPTIMAL else None
 
 
 def _solve(prob, solver, diagnose=None):

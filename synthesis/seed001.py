@@ -29,7 +29,7 @@ from synthesis.bumps import BUMP_SPEED, seed001_bump
 from synthesis import certificate as cert
 from synthesis import seed001_check as ck
 from synthesis import seed001_solve as so
-from synthesis.plant import plant_record, quarter_car
+from synthesis.plant import PAPER_MEASUREMENTS, measured_indices, plant_record, quarter_car
 from synthesis.result import DesignResult
 
 #: error raised when an SDP does not return an optimal solution (caught by the CLI)
@@ -285,9 +285,9 @@ def _result(name, plant, K_norm, sof, gamma, method, params, certificate, solver
     extra["K_normalized"] = np.asarray(K_norm).tolist()
     extra["u_max_N"] = u_max
     states = ("z_s - z_u", "dz_s", "z_u - z_r", "dz_u")
-    meas = [int(m[2:-1]) for m in plant.measurement_names]
     extra["measurement"] = (
-        f"y = [{', '.join(states[i - 1] for i in meas)}] (QuarterCar "
+        f"y = [{', '.join(states[i] for i in measured_indices(plant.measurement_names))}] "
+        "(QuarterCar "
         f"{', '.join(plant.measurement_names)})" if sof
         else "y = x = [z_s - z_u, dz_s, z_u - z_r, dz_u] (QuarterCar x[1..4])")
     return DesignResult(name=name, paper="001", K=Kp, gamma=float(gamma), method=method,
@@ -304,8 +304,7 @@ def _compare(K_norm, K_pub, plant):
     paper = quarter_car()
     same_car = all(np.isclose(plant.params[k], v, rtol=1e-12, atol=0.0)
                    for k, v in paper.params.items() if k in plant.params)
-    if (K.shape != K_pub.shape or tuple(plant.measurement_names) != tuple(paper.measurement_names)
-            or not same_car):
+    if K.shape != K_pub.shape or tuple(plant.measurement_names) != PAPER_MEASUREMENTS or not same_car:
         return None
     d = (K - K_pub) / np.abs(K_pub)
     return {"published": K_pub.tolist(), "ours": K.tolist(), "relative_difference": d.tolist()}

@@ -13,6 +13,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+from synthesis import phase1
 from synthesis import seed001_lmi as lm
 
 __all__ = ["SolverFailure", "RawSolution", "solver_options", "solve_full", "solve_finite",
@@ -70,7 +71,9 @@ def solver_options(solver: str) -> dict:
 
 
 def _solve(name: str, objective, constraints: list, solver: str,
-           allow_inaccurate: bool = False) -> tuple:
+           allow_inaccurate: bool = False, diagnose=None) -> tuple:
+    """Solve with explicit tolerances; a failure is a :class:`SolverFailure` naming ``name``,
+    with ``diagnose()`` (the phase-1 text, :func:`_phase1`) appended when given."""
     prob = cp.Problem(cp.Minimize(objective), constraints)
     opts = solver_options(solver)
     t0 = time.perf_counter()
@@ -81,12 +84,14 @@ def _solve(name: str, objective, constraints: list, solver: str,
             prob.solve(solver=str(solver).upper(), **opts)
     except cp.error.SolverError as e:
         # cvxpy's own advice ("Try another solver, or solve with verbose=True ...") is for
-        # its API users; the diagnosis is added by the caller (_phase1)
-        raise SolverFailure(f"{name}: solver {solver} failed ({str(e).split('.')[0]})") from None
+        # its API users; ours is the diagnosis
+        raise SolverFailure(f"{name}: solver {solver} failed ({str(e).split('.')[0]})"
+                            + (diagnose() if diagnose else "")) from None
     dt = time.perf_counter() - t0
     ok = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) if allow_inaccurate else (cp.OPTIMAL,)
     if prob.status not in ok:
-        raise SolverFailure(f"{name}: solver {solver} returned status '{prob.status}'")
+        raise SolverFailure(f"{name}: solver {solver} returned status '{prob.status}'"
+                            + (diagnose() if diagnose else ""))
     import importlib.metadata as md
     pkg = {"CLARABEL": "clarabel", "SCS": "scs"}[str(solver).upper()]
     info = {"name": str(solver).upper(), "version": md.version(pkg), "status": prob.status,
@@ -107,20 +112,12 @@ def _phase1(what: str, build, solver: str) -> str:
     them (the LMIs are infeasible); ``t > 0`` means they are feasible and the failure was the
     solver's. Returns the text to append to the failure message ("" if phase 1 fails too).
     """
-    t = cp.Variable(name="t")
     g = cp.Variable(name="gamma2")
-    cons = build(t, g) + [t <= 1.0, g <= PHASE1_GAMMA_MAX ** 2]
-    prob = cp.Problem(cp.Maximize(t), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-            prob.solve(solver=str(solver).upper(), **solver_options(solver))
-    except cp.error.SolverError:
+    tv, status = phase1.max_margin(lambda t: build(t, g) + [g <= PHASE1_GAMMA_MAX ** 2],
+                                   solver, solver_options(solver))
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or tv is None:
         return ""
-    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or t.value is None:
-        return ""
-    tv = float(t.value)
-    if prob.status == cp.OPTIMAL_INACCURATE:              # an inaccurate t proves nothing
+    if status == cp.OPTIMAL_INACCURATE:                   # an inaccurate t proves nothing
         return (f"; a phase-1 problem (max t s.t. every LMI of {what} <= -t I), solved only "
                 f"inaccurately, gives t = {tv:.3g}: this suggests that the LMIs are "
                 f"{'infeasible' if tv < 0 else 'feasible'}, without proving it")
@@ -190,12 +187,10 @@ def solve_full(plant, sof: bool, r: float, L=None, solver: str = "CLARABEL",
 
     st = lm.structure(sp, sof, L, EPS)
     g = cp.Variable(name="gamma2")
-    try:
-        prob, info = _solve(name + " (synthesis, min gamma^2)", g, build(st, g), solver)
-    except SolverFailure as e:
-        why = _phase1("(29)-(30)", lambda t, g1: build(lm.structure(sp, sof, L, t), g1, t),
-                      solver)
-        raise SolverFailure(str(e) + why) from None
+    prob, info = _solve(name + " (synthesis, min gamma^2)", g, build(st, g), solver,
+                        diagnose=lambda: _phase1(
+                            "(29)-(30)", lambda t, g1: build(lm.structure(sp, sof, L, t), g1, t),
+                            solver))
     K = _gain(st, sp)
     syn = _values(st, {})
     g_min = float(g.value)
@@ -307,12 +302,10 @@ def solve_finite(plant, sof: bool, variant: str, band_hz: tuple, r: float, eta: 
     st = lm.structure(sp, sof, L, EPS)
     g = cp.Variable(name="gamma2")
     cons, extra = build(st, g)
-    try:
-        prob, info = _solve(name + " (synthesis, min gamma^2)", g, cons, solver)
-    except SolverFailure as e:
-        why = _phase1("(19)-(21)", lambda t, g1: build(lm.structure(sp, sof, L, t), g1, t)[0],
-                      solver)
-        raise SolverFailure(str(e) + why) from None
+    prob, info = _solve(name + " (synthesis, min gamma^2)", g, cons, solver,
+                        diagnose=lambda: _phase1(
+                            "(19)-(21)",
+                            lambda t, g1: build(lm.structure(sp, sof, L, t), g1, t)[0], solver))
     K = _gain(st, sp)
     syn = _values(st, extra)
     g_min = float(g.value)
