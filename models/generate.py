@@ -30,7 +30,8 @@ TIME_VR = 0
 _IDENT_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 #: C types allowed for `internal:` fields (plain data: the FMU state is one memcpy)
 INTERNAL_TYPES = ("double", "int", "bool", "fmi2Boolean", "unsigned", "uint32_t", "uint64_t", "int32_t", "int64_t")
-_INTERNAL_RE = re.compile(r"^(" + "|".join(INTERNAL_TYPES) + r")\s+[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])*$")
+_INTERNAL_RE = re.compile(r"^(" + "|".join(INTERNAL_TYPES)
+                          + r")\s+(?P<name>[A-Za-z_][A-Za-z0-9_]*)(\[[0-9]+\])*$")
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -210,8 +211,8 @@ def gen_config_h(decl: Declaration, identifier: str, token: str, fmi_version: in
     lines += ["} ModelData;", ""]
     # where the declared variables end and the block's internal fields begin (the fuzz harness
     # forges serialized states over the declared part only: internal fields are the block's)
-    first_internal = re.match(r"^\S+\s+([A-Za-z_][A-Za-z0-9_]*)", str(decl.internal[0]).strip()).group(1) \
-        if decl.internal else None
+    first_internal = (_INTERNAL_RE.match(str(decl.internal[0]).strip()).group("name")
+                      if decl.internal else None)   # check_declaration matched every field
     lines += [f"#define MODEL_DATA_DECLARED_BYTES "
               f"{f'offsetof(ModelData, {first_internal})' if first_internal else 'sizeof(ModelData)'}", "",
               "#endif /* CONFIG_H */", ""]

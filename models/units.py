@@ -96,9 +96,7 @@ def convert(value: float, unit: str | None, declared: str | None, units: dict):
         if du["name"] == unit:
             return (value - du["offset"]) / du["factor"]
     other = units.get(unit)
-    if other is None or u["base"] is None or other["base"] is None:   # no <BaseUnit>: unknown
-        return None
-    if any(u["base"].get(e, 0) != other["base"].get(e, 0) for e in BASE_UNITS):
+    if other is None or not _same_quantity(u, other):   # unknown, or no <BaseUnit>
         return None
     base = other["factor"] * value + other["offset"]
     return (base - u["offset"]) / u["factor"]
@@ -120,12 +118,14 @@ def choices(declared: str | None, units: dict) -> list:
     if u is None:
         return out
     out += [d["name"] for d in u["display"]]
-    for name, o in units.items():
-        if u["base"] is None or o["base"] is None:
-            continue
-        if name != declared and all(u["base"].get(e, 0) == o["base"].get(e, 0) for e in BASE_UNITS):
-            out.append(name)
+    out += [name for name, o in units.items() if name != declared and _same_quantity(u, o)]
     return out
+
+
+def _same_quantity(u: dict, o: dict) -> bool:
+    """Do two unit-table entries both have a ``<BaseUnit>`` with the same exponents?"""
+    return (u["base"] is not None and o["base"] is not None
+            and all(u["base"].get(e, 0) == o["base"].get(e, 0) for e in BASE_UNITS))
 
 
 def mismatch(a: str | None, table_a: dict, b: str | None, table_b: dict) -> str | None:
@@ -147,7 +147,7 @@ def mismatch(a: str | None, table_a: dict, b: str | None, table_b: dict) -> str 
     ua, ub = table_a.get(a), table_b.get(b)
     if ua is None or ub is None or ua["base"] is None or ub["base"] is None:
         return "a unit without a definition cannot be compared"
-    if any(ua["base"].get(e, 0) != ub["base"].get(e, 0) for e in BASE_UNITS):
+    if not _same_quantity(ua, ub):
         return "different physical quantities"
     if (ua["factor"], ua["offset"]) != (ub["factor"], ub["offset"]):
         return "same quantity, different scale: a connection does not convert units"

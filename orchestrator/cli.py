@@ -244,15 +244,13 @@ def _main(args) -> int:
 
 def _validate(args):
     """Every check of ``validate`` (and of ``run`` before anything runs); raise ScenarioError."""
-    from .plan import validate
+    from .designcheck import validated      # and the gains against the body they drive
     from .size import Budget
     run = args.command == "run"
     budget = Budget(**dict(args.size_limit),
                     **({"record_every": args.record_every, "timeseries": args.timeseries or None,
                         "decimate": args.decimate, "jobs": args.jobs} if run else {}))
-    scen, plans = validate(args.scenario, getattr(args, "out", None), budget)
-    from .designcheck import check as check_designs      # gains vs the body they drive
-    check_designs(scen, plans)
+    scen, plans = validated(args.scenario, getattr(args, "out", None), budget)
     # what the XML cannot express (exclusive bounds, relations between parameters): ask
     # the FMUs, in throw-away instances, before anything is stepped
     from .precheck import check_parameters

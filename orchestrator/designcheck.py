@@ -116,7 +116,7 @@ def _wiring(scen, plan, idx, ctrl: str, body: str, rec) -> list:
     difference ``{"parameter": "ctrl.y[i]", "design": "body.x[4]", "run": "body.x[3]" or None,
     "unit": None, "where": ..., "wiring": True}``.
     """
-    from .plan import model_info
+    from .plan import model_info, scalar_connections
     cinfo = model_info(plan.instances[idx[ctrl]].fmu)
     binfo = model_info(plan.instances[idx[body]].fmu)
     ys = cinfo.scalars("y")
@@ -136,17 +136,9 @@ def _wiring(scen, plan, idx, ctrl: str, body: str, rec) -> list:
     expected = expected[:ncols]
     if not ys or not expected:
         return []                   # not the project's Controller / body, or a zero gain
-    driven = {}                     # ctrl.y[i] -> (source "inst.var", scenario key path)
-    for c in scen.connections:
-        if c.dst.instance != ctrl or c.src.instance not in idx:
-            continue
-        dn = cinfo.scalars(c.dst.variable)
-        sinfo = model_info(plan.instances[idx[c.src.instance]].fmu)
-        sn = sinfo.scalars(c.src.variable)
-        if len(sn) != len(dn):
-            continue                # reported by the loader
-        for a, b in zip(sn, dn):
-            driven[b] = (f"{c.src.instance}.{a}", f"{scen.origin(c.path)}: {c.path}")
+    infos = {i.name: model_info(i.fmu) for i in plan.instances}
+    driven = {b: (f"{si}.{a}", f"{scen.origin(c.path)}: {c.path}")   # ctrl.y[i] -> source, key
+              for si, a, di, b, c in scalar_connections(scen, infos) if di == ctrl}
     out = []
     for i, m in enumerate(expected):
         y = f"y[{i + 1}]"
@@ -326,6 +318,24 @@ def check(scen, plans) -> None:
     if found:
         from .errors import ScenarioError
         raise ScenarioError(found)
+
+
+def validated(path, out_dir=None, budget=None):
+    """:func:`orchestrator.plan.validate` and then :func:`check`: the scenario of every command
+    that trusts its designs (``validate``, ``run``, ``export-ssp``).
+
+    Returns
+    -------
+    (Scenario, list of Plan)
+
+    Raises
+    ------
+    ScenarioError
+    """
+    from .plan import validate
+    scen, plans = validate(path, out_dir, budget)
+    check(scen, plans)
+    return scen, plans
 
 
 def records(scen, plans) -> dict:

@@ -104,18 +104,14 @@ class Diagram:
     """
 
     def __init__(self, scen, plan):
-        from .plan import model_info
+        from .plan import model_info, scalar_connections
         self.scen, self.plan = scen, plan
         case = scen.case(plan.case)
         infos = {i.name: model_info(i.fmu) for i in plan.instances}
         names = [i.name for i in plan.instances]
         swept = {str(t) for t in scen.sweep.targets} if scen.sweep is not None else set()
         # connections, scalar, and which inputs / outputs are connected
-        scalar = []
-        for cn in scen.connections:
-            se = infos[cn.src.instance].scalars(cn.src.variable)
-            de = infos[cn.dst.instance].scalars(cn.dst.variable)
-            scalar += [(cn.src.instance, a, cn.dst.instance, b) for a, b in zip(se, de)]
+        scalar = [(si, a, di, b) for si, a, di, b, _ in scalar_connections(scen, infos)]
         conn_in = {(d, b) for _, _, d, b in scalar}
         conn_out = {(s, a) for s, a, _, _ in scalar}
         # direct-feedthrough chains (ModelStructure dependencies): a connected output that

@@ -174,6 +174,32 @@ def model_info(path) -> ModelInfo:
     return _MODEL_CACHE[key]
 
 
+def scalar_connections(scen, infos: dict):
+    """Every connection of ``scen`` element by element, for a validated scenario.
+
+    Parameters
+    ----------
+    scen : Scenario
+    infos : dict
+        ``{instance: ModelInfo}``; connections of other instances are left out, as are those
+        whose ends do not expand to the same number of elements (validation reports them).
+
+    Yields
+    ------
+    (str, str, str, str, Connection)
+        Source instance and scalar, destination instance and scalar (``x[2]``), and the
+        connection they come from.
+    """
+    for c in scen.connections:
+        si, di = infos.get(c.src.instance), infos.get(c.dst.instance)
+        if si is None or di is None:
+            continue
+        sn, dn = si.scalars(c.src.variable), di.scalars(c.dst.variable)
+        if len(sn) == len(dn):
+            for a, b in zip(sn, dn):
+                yield c.src.instance, a, c.dst.instance, b, c
+
+
 # ----------------------------------------------------------------------------- plan
 @dataclass(frozen=True)
 class Instance:

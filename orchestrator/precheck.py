@@ -120,14 +120,12 @@ def check_parameters(scen, plans) -> list:
     memo: dict = {}           # probe key -> the found keys its probe added
     for plan in plans:
         for k, spec in enumerate(plan.instances):
-            names = {v.vr: v.name for v in model_info(spec.fmu).vars.values()
-                     if v.causality == "parameter"}
             entries = []
             for kind, (vrs, vals) in (("real", plan.real_params[k]), ("int", plan.int_params[k]),
                                       ("bool", plan.bool_params[k])):
                 entries += [(kind, int(vr), val.item()) for vr, val in zip(vrs, vals)]
-            mkey = (str(spec.fmu), spec.name, spec.model_identifier,
-                    fmu_key(scen, plan.case, spec.name), tuple(entries), plan.start, plan.stop)
+            key = fmu_key(scen, plan.case, spec.name)
+            mkey = (str(spec.fmu), spec.name, key, tuple(entries), plan.start, plan.stop)
             if mkey in memo:
                 for fk in memo[mkey]:
                     found[fk].append(plan.case)
@@ -148,8 +146,10 @@ def check_parameters(scen, plans) -> list:
                                           f"{Path(spec.fmu).name}:")
                     why = f"{spec.model_identifier}'s binary cannot be used: {text}"
             if why is not None:
-                add((fmu_key(scen, plan.case, spec.name), f"{why} ({{cases}})"))
+                add((key, f"{why} ({{cases}})"))
                 continue
+            names = {v.vr: v.name for v in model_info(spec.fmu).vars.values()
+                     if v.causality == "parameter"}
             try:
                 for kind, vr, val in entries:
                     n_log = len(_LOGS.get(spec.name, ()))

@@ -368,9 +368,7 @@ def start():
     # SIGINT/SIGTERM held around the fork, so that the child ignores them before it can
     # receive one; an interrupt already pending in Python when it forks is raised in the child
     # too: any exception in the child ends it here (checked by pid, whatever line it hit)
-    sigs = set(SIGNALS)
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
-    pid = -1
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
     try:
         pid = os.fork()
         if pid == 0:

@@ -16,26 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from models.atomic import atomic_write as _atomic_write
+from models.atomic import atomic_write  # noqa: F401 - results.atomic_write, as callers use it
 
 from .errors import RunFailure
-
-
-# --------------------------------------------------------------------------- atomic files
-def atomic_write(path, data) -> Path:
-    """Write ``data`` (bytes or str) to ``path`` atomically, readable as ``open()`` would make
-    it (:func:`models.atomic.atomic_write`).
-
-    Parameters
-    ----------
-    path : str or Path
-    data : bytes or str
-
-    Returns
-    -------
-    Path
-    """
-    return _atomic_write(path, data)
 
 
 # --------------------------------------------------------------------------- metrics

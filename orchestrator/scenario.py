@@ -1056,11 +1056,10 @@ def _fmu_sizes(ck: _Checker, instances: dict, cases, budget) -> bool:
             where.setdefault(Path(p), f"cases.{c.name}.instances.{iname}.fmu")
     fits = True
     for p, key in where.items():
-        if _is_file(p):
-            msg = _size.fmu_problem(p, budget)
-            if msg:
-                ck.add(key, msg)
-                fits = False
+        msg = _size.fmu_problem(p, budget)      # None for a missing file: reported already
+        if msg:
+            ck.add(key, msg)
+            fits = False
     return fits
 
 

@@ -124,13 +124,12 @@ def describe(scenario, case=None, sweep_value=None) -> SystemDescription:
         The same problems ``python -m orchestrator validate`` reports, or a missing/unknown
         ``--case`` / ``--sweep-value``.
     """
-    from .plan import case_plan, model_info, resolve, validate
+    from .designcheck import validated
+    from .plan import case_plan, model_info, resolve, scalar_connections
 
-    scen, plans = validate(scenario)
-    # the gains against the body they drive, as `validate` checks them (an SSP of a
+    # the gains checked against the body they drive, as `validate` checks them (an SSP of a
     # mismatched design would carry the trap to another tool)
-    from .designcheck import check as check_designs
-    check_designs(scen, plans)
+    scen, plans = validated(scenario)
     f = str(scen.path)
     plan = case_plan(scen, plans, case)
     case = plan.case
@@ -154,13 +153,10 @@ def describe(scenario, case=None, sweep_value=None) -> SystemDescription:
     infos = {i.name: model_info(i.fmu) for i in plan.instances}
     conns = []
     connectors: dict = {i.name: {} for i in plan.instances}
-    for cn in scen.connections:
-        sn = infos[cn.src.instance].scalars(cn.src.variable)
-        dn = infos[cn.dst.instance].scalars(cn.dst.variable)
-        for a, b in zip(sn, dn):
-            conns.append((cn.src.instance, a, cn.dst.instance, b))
-            connectors[cn.src.instance][a] = "output"
-            connectors[cn.dst.instance][b] = "input"
+    for si, a, di, b, _ in scalar_connections(scen, infos):
+        conns.append((si, a, di, b))
+        connectors[si][a] = "output"
+        connectors[di][b] = "input"
     record = []
     for r in scen.record:
         for n in infos[r.instance].scalars(r.variable):

@@ -51,12 +51,11 @@ def _one(args):
     Returns
     -------
     tuple
-        ``(index, metrics, (time, values) or None, RunFailure or None, (pid, maxrss_kB))``.
+        ``(index, metrics, series or None, RunFailure or None, (pid, maxrss_kB))``; ``series``
+        is ``(time, values)``, with the CSV text appended when ``series_csv``.
     """
-    i, plan, keep_series, decimate, loop = args[:5]
-    limits = args[5] if len(args) > 5 else ()     # validity limits (orchestrator/limits.py)
-    record_every = args[6] if len(args) > 6 else 1
-    series_csv = args[7] if len(args) > 7 else False
+    # limits: the validity limits (orchestrator/limits.py)
+    i, plan, keep_series, decimate, loop, limits, record_every, series_csv = args
     try:
         res = run(plan, loop=loop, record_every=record_every)
     except SimulationError as e:
@@ -218,16 +217,13 @@ def _bar(total, desc, progress, initial=0):
 
 
 # --------------------------------------------------------------------------- local pool
-_SIGNALS = set(SIGNALS)
-
-
 def _worker(conn, others, tasks, parent):
     """Body of a forked worker: run the task indices received on ``conn`` until EOF or None."""
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides; it kills us
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
         die_with_parent(parent)
         for c in others:          # other workers' pipe ends: their EOF must not wait for us
             c.close()
@@ -276,7 +272,7 @@ class _Pool:
         # threads may take the signal); SIGINT/SIGTERM blocked in this thread around fork, so
         # that the child ignores SIGINT before it can receive one
         with deferred():
-            old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+            old = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
             try:
                 pid = os.fork()
                 if pid == 0:  # pragma: no cover - child
